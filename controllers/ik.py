@@ -508,20 +508,38 @@ def differentiate(
     return qd, qdd
 
 
-def solve_plan(model: mujoco.MjModel, plan: Plan, config: IKConfig | None = None) -> JointTrajectory:
+def _start_configuration(model: mujoco.MjModel, q_start: NDArray[np.floating]) -> FloatArray:
+    q = np.array(q_start, dtype=float).reshape(-1)
+    if q.shape != (model.nq,):
+        raise ModelMismatch(
+            f"q_start has {q.size} entries, the model's qpos has {model.nq}; hint: pass scene.data.qpos of this model"
+        )
+    if not np.all(np.isfinite(q)):
+        raise NonFiniteValue(f"q_start is not finite: {q}; hint: pass the scene's initial qpos")
+    return q
+
+
+def solve_plan(
+    model: mujoco.MjModel, plan: Plan, config: IKConfig | None = None, q_start: NDArray[np.floating] | None = None
+) -> JointTrajectory:
     """Joint trajectories (q, q̇, q̈) tracking the whole plan; see the module docstring.
 
     Args:
         model: the biped (or a scene containing it as body 1 onwards).
         plan: a complete plan with its trajectory.
         config: IK settings.
+        q_start: the configuration the robot starts in, e.g. the initial ``qpos`` of the
+            :class:`sim.scene.Scene` the plan will be walked in (so the simulation starts in its
+            own start state, sole contacts included, and the IK does not solve the start stance
+            a second time); the first sample is solved from it. Default: :func:`stance_pose`.
 
     Returns:
         The frozen :class:`JointTrajectory` on the plan's time grid.
 
     Raises:
         InvalidPlan: partial plan or missing trajectory.
-        NonFiniteValue: a non-finite target, or mink returned a non-finite velocity.
+        NonFiniteValue: a non-finite target or ``q_start``, or mink returned a non-finite velocity.
+        ModelMismatch: ``q_start`` does not have the model's nq entries.
         UnreachablePlan: some sample's residual exceeds its limit (names the step and time).
     """
     config = config or IKConfig()
@@ -531,7 +549,10 @@ def solve_plan(model: mujoco.MjModel, plan: Plan, config: IKConfig | None = None
     tr = plan.trajectory
     assert tr is not None  # narrowed by _check_plan
     n = len(tr.t)
-    q_start = stance_pose(model, plan, config)
+    if q_start is None:
+        q_start = stance_pose(model, plan, config)
+    else:
+        q_start = _start_configuration(model, q_start)
     ik_model = _ik_model(model, config)
     cfg = mink.Configuration(ik_model, q_start)
     tasks = _Tasks(ik_model, config, _initial_guess(model))

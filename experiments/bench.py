@@ -15,7 +15,6 @@ import sys
 import time
 from collections.abc import Sequence
 
-import mujoco
 import numpy as np
 
 import planner
@@ -39,19 +38,13 @@ def run(preset: str = "slope", n_steps: int = 10, overrides: dict[str, str] | No
     plan = planner.plan(build_preset(preset, overrides={"n_steps": str(n_steps), **(overrides or {})}))
     scene = build_scene(plan)
     t0 = time.perf_counter()
-    jt = solve_plan(scene.model, plan)
+    jt = solve_plan(scene.model, plan, q_start=scene.data.qpos)
     ik_time = time.perf_counter() - t0
     model, data = scene.model, scene.data
     n = int(plan.duration / model.opt.timestep)
 
-    def start() -> None:
-        scene.reset()
-        data.qpos[:] = jt.q[0]
-        data.qvel[:] = 0.0
-        mujoco.mj_forward(model, data)
-
     # baseline: the physics alone, constant torques (the stance hold), guarded stepping
-    start()
+    scene.reset()
     simulator = Simulator(scene)
     data.ctrl[:] = model.key("stand").ctrl if model.nkey else 0.0
     t0 = time.perf_counter()
@@ -60,7 +53,7 @@ def run(preset: str = "slope", n_steps: int = 10, overrides: dict[str, str] | No
     physics = time.perf_counter() - t0
 
     def loop(measure: bool) -> tuple[float, list[float], list[float], bool]:
-        start()
+        scene.reset()
         controller = WholeBodyController(model, plan, jt, friction=plan.terrain.friction)
         stepper = Simulator(scene)
         meter = Meter.for_scene(scene) if measure else None

@@ -220,11 +220,10 @@ def run_walk(config: WalkConfig) -> WalkResult:
             manifest["mujoco_options"] = mujoco_options(scene.model)
             manifest["robot_mass"] = scene.mass
             write_json(run.file("manifest.json"), manifest)
-            jt = solve_plan(scene.model, plan_obj)
+            # The walk starts in the scene's own start state (its stance, lowered so that every sole
+            # contact exists at t = 0); the IK trajectory starts from that configuration.
+            jt = solve_plan(scene.model, plan_obj, q_start=scene.data.qpos)
             data = scene.data
-            data.qpos[:] = jt.q[0]
-            data.qvel[:] = 0.0
-            mujoco.mj_forward(scene.model, data)
             controller = WholeBodyController(
                 scene.model, plan_obj, jt, config.controller, friction=plan_obj.terrain.friction
             )

@@ -8,10 +8,11 @@ import pytest
 from _controllers_common import flat_model, walkable_plan, walkable_trajectory
 
 import planner
-from controllers.errors import InvalidPlan, NonFiniteValue, UnreachablePlan
+from controllers.errors import InvalidPlan, ModelMismatch, NonFiniteValue, UnreachablePlan
 from controllers.ik import IKConfig, differentiate, solve_plan, stance_pose
 from planner.presets import build_preset
 from planner.side import Side
+from sim.scene import build_scene
 
 
 def test_ik_tracks_a_walkable_flat_plan_with_tiny_residuals() -> None:
@@ -95,3 +96,29 @@ def test_a_partial_plan_is_rejected() -> None:
     plan = replace(walkable_plan(), complete=False, failure="test")
     with pytest.raises(InvalidPlan, match="not walkable"):
         solve_plan(flat_model(), plan)
+
+
+def test_the_ik_starts_from_the_scene_start_configuration_it_is_given() -> None:
+    plan = walkable_plan()
+    scene = build_scene(plan)
+    q_scene = np.array(scene.data.qpos)
+    jt = solve_plan(scene.model, plan, q_start=q_scene)
+    # the scene's stance is lowered by REST_PENETRATION (25 um); the first IK sample lifts it back
+    dq = np.zeros(scene.model.nv)
+    mujoco.mj_differentiatePos(scene.model, dq, 1.0, q_scene, jt.q[0])
+    assert 0.0 < np.abs(dq).max() < 1e-4
+    assert jt.iterations[0] >= 1  # solved from q_scene, not from an already converged stance pose
+    default = walkable_trajectory()
+    assert np.abs(jt.q[10:] - default.q[10:]).max() < 1e-6  # the same trajectory once converged
+
+
+@pytest.mark.parametrize("kind", ["shape", "nan"])
+def test_a_malformed_start_configuration_is_refused(kind: str) -> None:
+    model = flat_model()
+    bad = np.array(model.key("stand").qpos)
+    if kind == "shape":
+        bad, error = bad[:-1], ModelMismatch
+    else:
+        bad[7], error = np.nan, NonFiniteValue
+    with pytest.raises(error, match="q_start"):
+        solve_plan(model, walkable_plan(), q_start=bad)
