@@ -61,7 +61,16 @@ class WBCWeights:
     its residual.
 
     Attributes:
-        com: CoM acceleration task, per (m/s^2)^2.
+        com: CoM acceleration task in single support, per (m/s^2)^2.
+        com_double_support: the same with both feet in stance. Higher (100): with the CoPs held
+            near the sole centres (``moment``) and a cheap angular momentum task, two feet can
+            produce the commanded CoM acceleration only in a plane, and at 10 the QP gave up
+            ~0.35 m/s^2 of it and let the torso tilt instead; on the 10 deg slope the start
+            stance then left the CoM 9 mm behind and to the side at lift-off, and the walk fell
+            for double_support_fraction <= 0.2 (measured: 0, 0.1, 0.2 fell; 0.5 a failed QP at
+            the first lift-off). In single support the CoM weight stays 10: there a stiffer
+            CoM task pushes the CoPs to the sole edges, and the friction margin p05 of the
+            lightly loaded corners fell to 0.03-0.18 on ``flat`` and ``convex``.
         angular_momentum: centroidal angular momentum rate task, per (N m)^2.
         torso: torso angular acceleration task, per (rad/s^2)^2. Low (0.2, against 10 for the
             CoM): the swing leg's angular momentum about the CoM needs up to 0.15-0.26 m of CoP
@@ -90,6 +99,7 @@ class WBCWeights:
     """
 
     com: float = 10.0
+    com_double_support: float = 100.0
     angular_momentum: float = 0.002
     torso: float = 0.2
     swing_position: float = 10.0
@@ -551,6 +561,7 @@ class WholeBodyController:
         # soles: stance rows, wrench columns, swing tasks
         A[self._r_con_all, :nv] = T[self._k_feet]
         n_stance = sum(1 for s_ in SIDES if phases[s_].stance)
+        self._w[0:3] = self.config.weights.com_double_support if n_stance == len(SIDES) else self.config.weights.com
         share = self._load * (self._gravity + ref.com_acceleration[k][2]) / (CORNERS * max(n_stance, 1)) / self._s_v[0]
         for i, side in enumerate(SIDES):
             phase = phases[side]

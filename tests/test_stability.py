@@ -20,9 +20,21 @@ MIN_MARGIN_P05 = 0.2  # friction-cone margin of MuJoCo's loaded contacts, 5th pe
 SPEED = (0.5, 0.6)  # m/s, average first to last apex
 
 
-@pytest.mark.parametrize("preset", ["flat", "slope", "concave", "convex"])
-def test_the_biped_walks_ten_steps_within_the_targets(preset: str, tmp_path: Path) -> None:
-    result = run_walk(WalkConfig(out=tmp_path / preset, preset=preset, progress=False))
+@pytest.mark.parametrize(
+    ("preset", "double_support"),
+    [
+        ("flat", None),
+        ("slope", None),
+        ("concave", None),
+        ("convex", None),
+        # the slope once walked only with 0.25-0.35 of each step in double support
+        ("slope", "0"),
+        ("slope", "0.5"),
+    ],
+)
+def test_the_biped_walks_ten_steps_within_the_targets(preset: str, double_support: str | None, tmp_path: Path) -> None:
+    overrides = {} if double_support is None else {"double_support_fraction": double_support}
+    result = run_walk(WalkConfig(out=tmp_path / preset, preset=preset, overrides=overrides, progress=False))
     m = result.metrics
     assert m["fell"] is False and m["failure"] is None, m["failure"]
     assert m["steps_planned"] == 10 and m["steps_completed"] == 10
