@@ -224,15 +224,54 @@ def _peak_sim_velocity(root: Path, r: Run) -> float | None:
     return float(np.max(v)) if v.size else None
 
 
+def _plan_json(root: Path, r: Run) -> dict[str, Any] | None:
+    try:
+        plan = json.loads((root / r.name / "plan.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    return plan if isinstance(plan, dict) else None
+
+
+def swing_figures(plan: dict[str, Any]) -> tuple[float | None, float | None]:
+    """(median swing duration [s], peak swing-foot acceleration norm [m/s^2]) of a plan's JSON.
+
+    A swing is a stretch of ``{side}_contact`` false between a lift-off and the next touchdown;
+    the acceleration is the plan's ``{side}_foot_acceleration`` over the swinging samples. The
+    multi-contact windows take their time from the swing (the apex-to-apex time is fixed by the
+    phase curves), so these show what a longer window asks of the swing leg.
+    """
+    tr = plan.get("trajectory") or {}
+    durations: list[float] = []
+    peak: float | None = None
+    for side in ("left", "right"):
+        try:
+            t = np.asarray(tr["t"], dtype=float)
+            contact = np.asarray(tr[f"{side}_contact"], dtype=bool)
+            acc = np.asarray(tr[f"{side}_foot_acceleration"], dtype=float)
+        except (KeyError, TypeError, ValueError):
+            return None, None
+        change = np.diff(contact.astype(int))
+        lifts, lands = t[1:][change == -1], t[1:][change == 1]
+        for lift in lifts:
+            later = lands[lands > lift]
+            if later.size:
+                durations.append(float(later[0] - lift))
+        if (~contact).any():
+            a = float(np.linalg.norm(acc[~contact], axis=1).max())
+            peak = a if peak is None else max(peak, a)
+    return (float(np.median(durations)) if durations else None), peak
+
+
 def ds_table(root: Path, case: Case, seeds: int) -> list[str]:
     """The double-support comparison of one terrain: medians [ranges] over seeds."""
     lines = [
         "| double_support_fraction | planned peak xdot, single contact (m/s) | planned peak xdot, with windows (m/s) "
-        "| simulated peak xdot (m/s) | peak friction use | CoM error rms (mm) | runs without failure |",
-        "|---|---|---|---|---|---|---|",
+        "| simulated peak xdot (m/s) | planned swing duration (s) | planned peak swing-foot acceleration (m/s^2) "
+        "| peak friction use | CoM error rms (mm) | runs without failure |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for ds in DS_FRACTIONS:
-        cols: dict[str, list[Any]] = {k: [] for k in ("single", "windows", "sim", "use", "rms")}
+        cols: dict[str, list[Any]] = {k: [] for k in ("single", "windows", "sim", "swing", "swing_acc", "use", "rms")}
         ok = total = 0
         for seed in range(seeds):
             r = Run(case, seed, ds)
@@ -241,18 +280,20 @@ def ds_table(root: Path, case: Case, seeds: int) -> list[str]:
                 continue
             total += 1
             ok += m.get("failure") is None
-            try:
-                peaks = json.loads((root / r.name / "plan.json").read_text()).get("velocity_peaks") or {}
-            except (OSError, json.JSONDecodeError):
-                peaks = {}
+            plan = _plan_json(root, r) or {}
+            peaks = plan.get("velocity_peaks") or {}
+            swing, swing_acc = swing_figures(plan)
             use = [s["peak_friction_use"] for s in m.get("per_step", []) if s.get("peak_friction_use") is not None]
             cols["single"].append(peaks.get("sagittal_single_contact"))
             cols["windows"].append(peaks.get("sagittal_with_windows"))
             cols["sim"].append(_peak_sim_velocity(root, r))
+            cols["swing"].append(swing)
+            cols["swing_acc"].append(swing_acc)
             cols["use"].append(max(use) if use else None)
             cols["rms"].append(m.get("com_error_rms"))
         lines.append(
             f"| {ds:g} | {_median_range(cols['single'])} | {_median_range(cols['windows'])} | {_median_range(cols['sim'])} | "
+            f"{_median_range(cols['swing'])} | {_median_range(cols['swing_acc'])} | "
             f"{_median_range(cols['use'])} | {_median_range(cols['rms'], 1e3)} | {ok} of {total} |"
         )
     return lines
@@ -310,24 +351,30 @@ def key_figures(root: Path, cases: Sequence[Case], seeds: int) -> list[str]:
         }
         if not ms[DEFAULT_DS]:
             continue
-        planned, simulated, rms = [], [], []
+        planned, simulated, rms, swing, swing_acc = [], [], [], [], []
         for ds in DS_FRACTIONS:
-            peaks, sims = [], []
+            peaks, sims, durations, accelerations = [], [], [], []
             for s in range(seeds):
                 r = Run(case, s, ds)
-                try:
-                    vp = json.loads((root / r.name / "plan.json").read_text())["velocity_peaks"]
-                except (OSError, json.JSONDecodeError, KeyError, TypeError):
+                plan = _plan_json(root, r)
+                vp = (plan or {}).get("velocity_peaks")
+                if plan is None or not isinstance(vp, dict):
                     continue
-                peaks.append(vp["sagittal_with_windows"] if ds else vp["sagittal_single_contact"])
+                peaks.append(vp.get("sagittal_with_windows") if ds else vp.get("sagittal_single_contact"))
                 sims.append(_peak_sim_velocity(root, r))
+                duration, acceleration = swing_figures(plan)
+                durations.append(duration)
+                accelerations.append(acceleration)
             planned.append(_median_range(peaks))
             simulated.append(_median_range(sims))
             rms.append(_median_range([m["com_error_rms"] for m in ms[ds]], 1e3))
+            swing.append(_median_range(durations))
+            swing_acc.append(_median_range(accelerations))
         line = (
             f"**{case.name}**: peak sagittal CoM velocity planned {' / '.join(planned)} m/s and simulated "
-            f"{' / '.join(simulated)} m/s, CoM error rms {' / '.join(rms)} mm at double_support_fraction "
-            f"{' / '.join(f'{d:g}' for d in DS_FRACTIONS)}"
+            f"{' / '.join(simulated)} m/s, CoM error rms {' / '.join(rms)} mm, planned swing "
+            f"{' / '.join(swing)} s with peak swing-foot acceleration {' / '.join(swing_acc)} m/s^2 at "
+            f"double_support_fraction {' / '.join(f'{d:g}' for d in DS_FRACTIONS)}"
         )
         rows = friction_rows(root, case) or []
         ratio = {

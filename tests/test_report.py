@@ -5,7 +5,12 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from experiments.report import BEGIN, CASE_NAMES, END, Run, main, run_status
+import numpy as np
+import pytest
+
+import planner
+from experiments.report import BEGIN, CASE_NAMES, END, Run, main, run_status, swing_figures
+from planner.presets import build_preset
 
 
 def test_report_runs_the_matrix_once_and_writes_the_report_and_readme_section(tmp_path: Path, capsys):
@@ -35,3 +40,37 @@ def test_report_runs_the_matrix_once_and_writes_the_report_and_readme_section(tm
 def test_unknown_cases_are_rejected(tmp_path: Path, capsys):
     assert main(["--out", str(tmp_path), "--cases", "moon"]) == 2
     assert "valid:" in capsys.readouterr().err
+
+
+def test_swing_figures_measure_each_swing_and_its_peak_acceleration() -> None:
+    # left foot: lifts at t = 0.2, lands at 0.5 (0.3 s); right foot: lifts at 0.6, lands at 0.8 (0.2 s)
+    t = np.round(np.arange(0.0, 1.0, 0.1), 10)
+    left = [True, True, False, False, False, True, True, True, True, True]
+    right = [True] * 6 + [False, False, True, True]
+    acc_l = np.zeros((10, 3))
+    acc_l[3] = [3.0, 0.0, 4.0]  # norm 5 while swinging
+    acc_r = np.zeros((10, 3))
+    acc_r[0] = [100.0, 0.0, 0.0]  # in stance: not a swing acceleration
+    acc_r[6] = [0.0, 2.0, 0.0]
+    plan = {
+        "trajectory": {
+            "t": t.tolist(),
+            "left_contact": left,
+            "right_contact": right,
+            "left_foot_acceleration": acc_l.tolist(),
+            "right_foot_acceleration": acc_r.tolist(),
+        }
+    }
+    duration, peak = swing_figures(plan)
+    assert duration == pytest.approx(0.25)  # median of 0.3 and 0.2
+    assert peak == pytest.approx(5.0)
+    assert swing_figures({"trajectory": {}}) == (None, None)
+
+
+def test_longer_windows_shorten_the_planned_swing_and_raise_its_acceleration() -> None:
+    figures = []
+    for ds in ("0", "0.5"):
+        plan = planner.plan(build_preset("flat", overrides={"n_steps": "4", "double_support_fraction": ds}))
+        figures.append(swing_figures(json.loads(plan.to_json())))
+    (swing0, acc0), (swing5, acc5) = figures
+    assert swing5 < 0.7 * swing0 and acc5 > 1.5 * acc0
