@@ -106,7 +106,7 @@ def _cmd_presets(args: argparse.Namespace) -> int:
     print("\nparameters (--set KEY=VALUE), with the flat preset's defaults:")
     for f in fields(PresetParams):
         print(f"  {f.name} = {getattr(PresetParams(), f.name)}")
-    print("any other KEY is a dotted spec path, e.g. --set lateral.tolerance=1e-8")
+    print("any other KEY is a spec path, e.g. --set lateral.tolerance=1e-8 or --set steps[3].apex_velocity=0.5")
     return 0
 
 

@@ -32,7 +32,7 @@ the one at which the biped can take their start stances (0.6 m and 0.55 m apart)
 (seed 0) is standable at 0.95 m only of 0.9-1.03 m, ``mocap_board`` at 0.95-1.0 m.
 
 Parameters are overridden with ``KEY=VALUE`` (see :func:`build_preset`); any other key is read
-as a dotted path into the generated spec (``lateral.tolerance=1e-8``).
+as a path into the generated spec (``lateral.tolerance=1e-8``, ``steps[3].apex_velocity=0.5``).
 """
 
 from __future__ import annotations
@@ -296,7 +296,7 @@ def build_preset(name: str, seed: int = 0, overrides: Mapping[str, str] | None =
     """Generate preset ``name`` with ``seed`` and ``KEY=VALUE`` overrides.
 
     A key naming a :class:`PresetParams` field changes the generator's parameter; any other key
-    is a dotted spec path applied to the generated spec before validation.
+    is a spec path (``steps[3].apex_velocity``) applied to the generated spec before validation.
 
     Raises:
         SpecError: unknown preset, bad parameter values, or an invalid resulting spec.

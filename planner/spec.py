@@ -69,6 +69,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields
@@ -799,29 +800,78 @@ def spec_to_toml(spec: GaitSpec) -> str:
     return "\n".join(lines) + "\n"
 
 
+_PATH_PART = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[-?[0-9]+\])*)")
+_INDEX = re.compile(r"\[(-?[0-9]+)\]")
+
+
+def _path_tokens(key: str) -> list[str | int] | None:
+    """``steps[3].apex_velocity`` -> ``["steps", 3, "apex_velocity"]``; ``None`` if malformed."""
+    tokens: list[str | int] = []
+    for part in key.split("."):
+        match = _PATH_PART.fullmatch(part)
+        if match is None:
+            return None
+        tokens.append(match.group(1))
+        tokens.extend(int(i) for i in _INDEX.findall(match.group(2)))
+    return tokens
+
+
 def apply_overrides(
     raw: dict[str, Any], overrides: Mapping[str, str], on_problem: Callable[[SpecProblem], None]
 ) -> dict[str, Any]:
-    """Apply ``KEY=VALUE`` overrides given as dotted spec paths (``lateral.tolerance``).
+    """Apply ``KEY=VALUE`` overrides given as spec paths, written as the error messages write
+    them: dotted table keys and ``[k]`` list indices (``lateral.tolerance``,
+    ``steps[3].apex_velocity``, ``steps[-1].roll_deg``; a negative index counts from the end).
 
     Values are parsed as TOML values (``0.5``, ``"left"``, ``[1, 2]``); a bare word is a string.
-    Unknown top-level paths are reported through ``on_problem``.
+    Unknown top-level paths, malformed paths, indices out of range and paths through a value
+    that is not a table or list are reported through ``on_problem``; validating the values is
+    left to the spec loader.
     """
     out = json.loads(json.dumps(raw))  # deep copy of plain data
     for key, text in overrides.items():
-        parts = key.split(".")
-        if parts[0] not in _TOP_KEYS:
+        tokens = _path_tokens(key)
+        if tokens is None:
+            on_problem(
+                SpecProblem(key, text, "a spec path of dotted keys and [k] indices", "e.g. steps[3].apex_velocity")
+            )
+            continue
+        if tokens[0] not in _TOP_KEYS:
             on_problem(SpecProblem(key, text, "a spec field path", "valid top-level keys: " + ", ".join(_TOP_KEYS)))
             continue
         value = parse_value(text)
-        node = out
-        for p in parts[:-1]:
-            node = node.setdefault(p, {})
+        node: Any = out
+        where = ""
+        for i, token in enumerate(tokens):
+            last = i == len(tokens) - 1
+            if isinstance(token, int):
+                if not isinstance(node, list):
+                    hint = "index only [[array]] fields such as steps"
+                    on_problem(SpecProblem(key, text, f"a list at {where}", hint))
+                    break
+                if not -len(node) <= token < len(node):
+                    on_problem(
+                        SpecProblem(key, text, f"an index of {where} in [{-len(node)}, {len(node)})", "count from 0")
+                    )
+                    break
+                if last:
+                    node[token] = value
+                else:
+                    node = node[token]
+                where += f"[{token}]"
+                continue
             if not isinstance(node, dict):
-                on_problem(SpecProblem(key, text, "a path into a table"))
+                on_problem(SpecProblem(key, text, f"a table at {where}", "a path into a table"))
                 break
-        else:
-            node[parts[-1]] = value
+            if last:
+                node[token] = value
+            else:
+                where = f"{where}.{token}" if where else token
+                if isinstance(tokens[i + 1], int) and not isinstance(node.get(token), list):
+                    hint = "index only [[array]] fields such as steps"
+                    on_problem(SpecProblem(key, text, f"a list at {where}", hint))
+                    break
+                node = node.setdefault(token, {})
     return out
 
 

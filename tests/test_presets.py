@@ -72,3 +72,28 @@ def test_bad_overrides_are_spec_errors():
         build_preset("flat", overrides={"no_such_key": "1"})
     with pytest.raises(SpecError, match="preset"):
         build_preset("moon")
+
+
+def test_indexed_spec_path_overrides_address_one_list_element():
+    spec = build_preset(
+        "flat", overrides={"steps[3].apex_velocity": "0.5", "steps[-1].roll_deg": "4", "steps[0].y": "-0.12"}
+    )
+    velocities = [s.apex_velocity for s in spec.steps]
+    assert velocities[3] == 0.5 and velocities.count(0.45) == len(velocities) - 1
+    assert spec.steps[-1].roll == pytest.approx(math.radians(4.0)) and spec.steps[-2].roll == 0.0
+    assert spec.steps[0].y == -0.12
+
+
+@pytest.mark.parametrize(
+    ("key", "expected"),
+    [
+        ("steps[10].apex_velocity", r"an index of steps in \[-10, 10\)"),
+        ("steps.3.apex_velocity", r"dotted keys and \[k\] indices"),
+        ("steps[x].y", r"dotted keys and \[k\] indices"),
+        ("lateral[0]", "a list at lateral"),
+        ("steps[2].apex_velocity", r"steps\[2\]\.apex_velocity: expected a finite number"),
+    ],
+)
+def test_bad_indexed_overrides_name_the_path_and_what_was_expected(key: str, expected: str):
+    with pytest.raises(SpecError, match=expected):
+        build_preset("flat", overrides={key: "nan" if key.endswith("apex_velocity") and "[2]" in key else "0.5"})
