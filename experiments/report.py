@@ -44,7 +44,8 @@ import numpy as np
 import planner
 from experiments.rundir import STATUS_DONE, STATUS_FAILED, write_json
 from planner.feasibility import PhaseCheck, check_plan
-from planner.presets import PRESETS
+from planner.presets import PRESETS, build_preset
+from planner.spec import spec_to_dict
 
 
 @dataclass(frozen=True)
@@ -175,6 +176,23 @@ def _median_range(values: list[Any], scale: float = 1.0) -> str:
     if lo == hi:
         return _fmt(med, scale)
     return f"{_fmt(med, scale)} [{_fmt(lo, scale)}, {_fmt(hi, scale)}]"
+
+
+def distinct_terrains(case: Case, seeds: int, noise: float) -> int:
+    """How many different walks the seeds of a case are: the seed draws the random terrain of a
+    preset that has one (``inclined``) and the heightfield noise; a preset without either gives
+    the same spec for every seed, and runs are bitwise deterministic, so its seeds are one walk.
+    """
+    if noise > 0 or seeds <= 1:
+        return seeds
+    overrides = dict(o.split("=", 1) for o in case.overrides)
+    specs = {json.dumps(spec_to_dict(build_preset(case.preset, s, overrides)), sort_keys=True) for s in range(seeds)}
+    return len(specs)
+
+
+def seed_note(passed: int, runs: int, distinct: int) -> str:
+    """``"5 of 5"``, or ``"5 of 5 (1 terrain)"`` when the seeds are fewer distinct walks."""
+    return f"{passed} of {runs}" + (f" ({distinct} terrain{'s' if distinct != 1 else ''})" if distinct < runs else "")
 
 
 def terrain_table(root: Path, case: Case, seeds: int) -> tuple[list[str], dict[str, Any]]:
@@ -445,6 +463,7 @@ def write_report(root: Path, out: Path, cases: Sequence[Case], seeds: int, noise
     for case in cases:
         preset = case.name
         lines, s = terrain_table(root, case, seeds)
+        s["distinct"] = distinct_terrains(case, seeds, noise)
         summary[preset] = s
         changes = f" with `{' '.join(case.overrides)}`" if case.overrides else ""
         md += [
@@ -453,8 +472,16 @@ def write_report(root: Path, out: Path, cases: Sequence[Case], seeds: int, noise
             f"Preset `{case.preset}`{changes}: {case.note}. Source: {PRESETS[case.preset].source}.",
             "",
         ]
+        same = ""
+        if s["distinct"] < s["runs"]:
+            same = (
+                f" The preset has no random element and no heightfield noise was asked, so the {s['runs']} seeds "
+                f"are {s['distinct']} distinct walk{'s' if s['distinct'] != 1 else ''} (runs are bitwise deterministic); "
+                "`--terrain-noise M` makes each seed a different terrain."
+            )
         md += [
-            f"Across seeds at double_support_fraction {DEFAULT_DS}: **{s['passed']} of {s['runs']}** runs meet every target.",
+            f"Across seeds at double_support_fraction {DEFAULT_DS}: **{s['passed']} of {s['runs']}** runs meet every "
+            f"target.{same}",
             "",
         ]
         md += [*lines, ""]
@@ -518,7 +545,7 @@ def update_readme(readme: Path, summary: dict[str, Any], out: Path) -> None:
         r = s["rows"]
         fails = "; ".join(sorted({short_reason(f) for f in s["failures"]})) or "none"
         rows.append(
-            f"| {preset} | {s['passed']} of {s['runs']} | {r['CoM error rms (mm)']} | {r['landing error max (mm)']} | {r['slip events']} | {r['friction margin p05']} | {fails} |"
+            f"| {preset} | {seed_note(s['passed'], s['runs'], s.get('distinct', s['runs']))} | {r['CoM error rms (mm)']} | {r['landing error max (mm)']} | {r['slip events']} | {r['friction margin p05']} | {fails} |"
         )
         if s.get("frame"):
             shutil.copy(s["frame"], docs / f"{preset}.png")

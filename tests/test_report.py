@@ -9,7 +9,17 @@ import numpy as np
 import pytest
 
 import planner
-from experiments.report import BEGIN, CASE_NAMES, END, Run, main, run_status, swing_figures
+from experiments.report import (
+    BEGIN,
+    CASE_NAMES,
+    END,
+    Run,
+    distinct_terrains,
+    main,
+    run_status,
+    seed_note,
+    swing_figures,
+)
 from planner.presets import build_preset
 
 
@@ -74,3 +84,11 @@ def test_longer_windows_shorten_the_planned_swing_and_raise_its_acceleration() -
         figures.append(swing_figures(json.loads(plan.to_json())))
     (swing0, acc0), (swing5, acc5) = figures
     assert swing5 < 0.7 * swing0 and acc5 > 1.5 * acc0
+
+
+def test_seeds_of_a_deterministic_preset_are_reported_as_one_terrain() -> None:
+    assert distinct_terrains(CASE_NAMES["concave"], 5, noise=0.0) == 1
+    assert distinct_terrains(CASE_NAMES["concave"], 5, noise=0.001) == 5  # the noise is drawn per seed
+    assert distinct_terrains(CASE_NAMES["inclined_rolls"], 5, noise=0.0) == 5  # random rolls per seed
+    assert seed_note(5, 5, 1) == "5 of 5 (1 terrain)"
+    assert seed_note(3, 5, 5) == "3 of 5"
