@@ -843,7 +843,6 @@ def apply_overrides(
         node: Any = out
         where = ""
         for i, token in enumerate(tokens):
-            last = i == len(tokens) - 1
             if isinstance(token, int):
                 if not isinstance(node, list):
                     hint = "index only [[array]] fields such as steps"
@@ -854,24 +853,16 @@ def apply_overrides(
                         SpecProblem(key, text, f"an index of {where} in [{-len(node)}, {len(node)})", "count from 0")
                     )
                     break
-                if last:
-                    node[token] = value
-                else:
-                    node = node[token]
-                where += f"[{token}]"
-                continue
-            if not isinstance(node, dict):
+            elif not isinstance(node, dict):
                 on_problem(SpecProblem(key, text, f"a table at {where}", "a path into a table"))
                 break
-            if last:
+            if i == len(tokens) - 1:
                 node[token] = value
+                break
+            if isinstance(token, int):
+                node, where = node[token], f"{where}[{token}]"
             else:
-                where = f"{where}.{token}" if where else token
-                if isinstance(tokens[i + 1], int) and not isinstance(node.get(token), list):
-                    hint = "index only [[array]] fields such as steps"
-                    on_problem(SpecProblem(key, text, f"a list at {where}", hint))
-                    break
-                node = node.setdefault(token, {})
+                node, where = node.setdefault(token, {}), (f"{where}.{token}" if where else token)
     return out
 
 
