@@ -36,6 +36,7 @@ import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -253,31 +254,27 @@ def _plan_json(root: Path, r: Run) -> dict[str, Any] | None:
 def swing_figures(plan: dict[str, Any]) -> tuple[float | None, float | None]:
     """(median swing duration [s], peak swing-foot acceleration norm [m/s^2]) of a plan's JSON.
 
-    A swing is a stretch of ``{side}_contact`` false between a lift-off and the next touchdown;
-    the acceleration is the plan's ``{side}_foot_acceleration`` over the swinging samples. The
+    A swing runs from a foothold's ``lift_time`` to the ``land_time`` of the same foot's next
+    foothold (``footholds``, in time order); the acceleration is the plan's
+    ``{side}_foot_acceleration`` over the samples where ``{side}_contact`` is false. The
     multi-contact windows take their time from the swing (the apex-to-apex time is fixed by the
     phase curves), so these show what a longer window asks of the swing leg.
     """
-    tr = plan.get("trajectory") or {}
-    durations: list[float] = []
-    peak: float | None = None
-    for side in ("left", "right"):
-        try:
-            t = np.asarray(tr["t"], dtype=float)
-            contact = np.asarray(tr[f"{side}_contact"], dtype=bool)
-            acc = np.asarray(tr[f"{side}_foot_acceleration"], dtype=float)
-        except (KeyError, TypeError, ValueError):
-            return None, None
-        change = np.diff(contact.astype(int))
-        lifts, lands = t[1:][change == -1], t[1:][change == 1]
-        for lift in lifts:
-            later = lands[lands > lift]
-            if later.size:
-                durations.append(float(later[0] - lift))
-        if (~contact).any():
-            a = float(np.linalg.norm(acc[~contact], axis=1).max())
-            peak = a if peak is None else max(peak, a)
-    return (float(np.median(durations)) if durations else None), peak
+    try:
+        footholds = [(f["foot"], f["land_time"], f["lift_time"]) for f in plan["footholds"]]
+        tr = plan["trajectory"]
+        swinging = {side: ~np.asarray(tr[f"{side}_contact"], dtype=bool) for side in ("left", "right")}
+        acc = {side: np.asarray(tr[f"{side}_foot_acceleration"], dtype=float) for side in swinging}
+    except (KeyError, TypeError, ValueError):
+        return None, None
+    durations = [
+        land - lift
+        for side in swinging
+        for (_, _, lift), (_, land, _) in pairwise(f for f in footholds if f[0] == side)
+        if lift is not None
+    ]
+    peaks = [float(np.linalg.norm(acc[s][swinging[s]], axis=1).max()) for s in swinging if swinging[s].any()]
+    return (float(np.median(durations)) if durations else None), (max(peaks) if peaks else None)
 
 
 def ds_table(root: Path, case: Case, seeds: int) -> list[str]:

@@ -63,18 +63,24 @@ def test_swing_figures_measure_each_swing_and_its_peak_acceleration() -> None:
     acc_r[0] = [100.0, 0.0, 0.0]  # in stance: not a swing acceleration
     acc_r[6] = [0.0, 2.0, 0.0]
     plan = {
+        "footholds": [
+            {"foot": "left", "land_time": 0.0, "lift_time": 0.2},
+            {"foot": "right", "land_time": 0.0, "lift_time": 0.6},
+            {"foot": "left", "land_time": 0.5, "lift_time": None},
+            {"foot": "right", "land_time": 0.8, "lift_time": None},
+        ],
         "trajectory": {
             "t": t.tolist(),
             "left_contact": left,
             "right_contact": right,
             "left_foot_acceleration": acc_l.tolist(),
             "right_foot_acceleration": acc_r.tolist(),
-        }
+        },
     }
     duration, peak = swing_figures(plan)
     assert duration == pytest.approx(0.25)  # median of 0.3 and 0.2
     assert peak == pytest.approx(5.0)
-    assert swing_figures({"trajectory": {}}) == (None, None)
+    assert swing_figures({"footholds": [], "trajectory": {}}) == (None, None)
 
 
 def test_longer_windows_shorten_the_planned_swing_and_raise_its_acceleration() -> None:
