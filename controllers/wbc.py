@@ -427,7 +427,7 @@ class WholeBodyController:
         self._b = np.zeros(self._k_post.stop)
         self._w = np.zeros(self._k_post.stop)
         w = self.config.weights
-        self._w[0:3] = w.com
+        # _w[0:3] (CoM) depends on the stance and is set every tick with the sole rows
         self._w[3:6] = w.angular_momentum
         self._w[6:9] = w.torso
         self._w[self._k_post] = w.posture
