@@ -1,7 +1,7 @@
 r"""Contact model of the whole-body QP: corner forces with a shared shear, pyramids, sensing.
 
 Each foot touches the ground at its 4 sole corners c_i (in the sole site frame S, on the contact
-plane; see :mod:`controllers.robot`). Forces are expressed in the *force frame* F of the
+plane; see :class:`models.SoleGeometry`). Forces are expressed in the *force frame* F of the
 foothold (z = terrain normal, ``R_F``); a corner force is phi_i = (t_i, f_n,i) in F.
 
 Wrench of the corner forces about the sole site, world frame (phi stacked in R^12):
@@ -52,7 +52,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.robot import RobotIndex
+from models.robot import RobotDescription
 from planner.side import Side
 
 FloatArray = NDArray[np.float64]
@@ -142,14 +142,12 @@ class ContactSensor:
     Needs the collision stage of ``mj_forward`` (or ``mj_step1``), not the constraint forces.
     """
 
-    def __init__(self, model: mujoco.MjModel, index: RobotIndex):
+    def __init__(self, model: mujoco.MjModel, robot: RobotDescription):
         self._sides = list(Side)
-        robot_bodies = {
-            b for b in range(model.nbody) if b >= index.pelvis_body and _in_subtree(model, b, index.pelvis_body)
-        }
-        robot = {g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in robot_bodies}
-        self._side_of = {g: side for side in Side for g in index.corner_geoms[side]}
-        self._robot = robot
+        root = robot.root_body
+        robot_bodies = {b for b in range(model.nbody) if b >= root and _in_subtree(model, b, root)}
+        self._side_of = {g: side for side in Side for g in robot.feet[side].geoms}
+        self._robot = {g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in robot_bodies}
 
     def touching(self, data: mujoco.MjData) -> dict[Side, bool]:
         """Per side, whether the foot touches the environment (class docstring)."""

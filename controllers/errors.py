@@ -12,8 +12,9 @@ class ControllerError(Exception):
 
 
 class ModelMismatch(ControllerError):
-    """The MuJoCo model lacks an element the controllers need, or is shaped differently
-    (missing site/body/geom names, unactuated joints, a body before the robot's root).
+    """An input does not belong to the controller's model (a ``q_start`` of another size, an
+    injected solver of another shape). A model that breaks the naming contract raises
+    :class:`models.ContractError` instead.
     """
 
 
@@ -36,15 +37,27 @@ class UnreachablePlan(ControllerError):
         quantity: which residual failed (``"com"``, ``"left foot position"``, ...).
         value: the residual, in [m] or [rad].
         limit: the tolerance it exceeded, same unit.
+        joints: the joints at a range end in the failing pose (names).
     """
 
-    def __init__(self, message: str, *, step: int | None, time: float, quantity: str, value: float, limit: float):
+    def __init__(
+        self,
+        message: str,
+        *,
+        step: int | None,
+        time: float,
+        quantity: str,
+        value: float,
+        limit: float,
+        joints: tuple[str, ...] = (),
+    ):
         super().__init__(message)
         self.step = step
         self.time = time
         self.quantity = quantity
         self.value = value
         self.limit = limit
+        self.joints = joints
 
 
 class QPDataError(ControllerError):

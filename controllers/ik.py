@@ -57,14 +57,14 @@ from scipy.ndimage import gaussian_filter1d
 
 from controllers.errors import InvalidPlan, ModelMismatch, NonFiniteValue, UnreachablePlan
 from controllers.phases import step_at
-from controllers.robot import RobotIndex, build_index
+from models import contract
+from models.robot import RobotDescription, describe_robot, joints_at_limits
+from models.stance import solve_stance
 from planner.plan import Plan, frozen
 from planner.rotations import matrix_from_quat
 from planner.side import Side
 
 FloatArray = NDArray[np.float64]
-
-STAND_KEYFRAME = "stand"  # initial guess and posture target of the IK
 
 
 @dataclass(frozen=True)
@@ -92,7 +92,6 @@ class IKConfig:
             than the model's): keeps the legs off the straight-knee singularity, where a
             differential IK stalls and then snaps (50 rad/s spikes).
         smoothing_time: sigma of the Gaussian filter applied to q̇ before differentiating it, in [s].
-        stance_iterations: iteration budget of :func:`stance_pose` (starting from ``stand``).
         max_com_error: reachability limit on the CoM residual, in [m].
         max_foot_position_error: reachability limit on the sole position residuals, in [m].
         max_foot_orientation_error: reachability limit on a stance sole's rotation residual, in [rad].
@@ -113,7 +112,6 @@ class IKConfig:
     convergence_tolerance: float = 1e-9
     min_knee_flexion: float = 0.15
     smoothing_time: float = 0.01
-    stance_iterations: int = 200
     max_com_error: float = 1e-3
     max_foot_position_error: float = 1e-3
     max_foot_orientation_error: float = 5e-3
@@ -137,8 +135,8 @@ class IKConfig:
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"IKConfig.{name} must be a finite number > 0, got {value!r}")
-        if self.max_iterations < 1 or self.stance_iterations < 1:
-            raise ValueError("IKConfig.max_iterations and stance_iterations must be >= 1")
+        if self.max_iterations < 1:
+            raise ValueError(f"IKConfig.max_iterations must be >= 1, got {self.max_iterations!r}")
 
 
 @dataclass(frozen=True)
@@ -210,7 +208,7 @@ class _Tasks:
         self.config = config
         self.feet = {
             side: mink.FrameTask(
-                f"{side.value}_sole",
+                contract.sole_site(side),
                 "site",
                 position_cost=config.foot_position_cost,
                 orientation_cost=config.foot_orientation_cost,
@@ -220,7 +218,7 @@ class _Tasks:
         }
         self.com = mink.ComTask(cost=config.com_cost)
         self.torso = mink.FrameTask(
-            "torso",
+            contract.TORSO_BODY,
             "body",
             position_cost=0.0,
             orientation_cost=config.torso_orientation_cost,
@@ -287,29 +285,28 @@ def _set_targets(tasks: _Tasks, target: _Target, where: str) -> None:
         task.set_orientation_cost(cost)
 
 
-def _residuals(cfg: mink.Configuration, index: RobotIndex, target: _Target) -> _Residual:
+def _residuals(cfg: mink.Configuration, robot: RobotDescription, target: _Target) -> _Residual:
     d = cfg.data
+    sites = {s: robot.feet[s].site for s in Side}
     return _Residual(
-        com=float(np.linalg.norm(d.subtree_com[index.pelvis_body] - target.com)),
-        position={s: float(np.linalg.norm(d.site_xpos[index.sole_site[s]] - target.foot_position[s])) for s in Side},
-        rotation={
-            s: _rotation_angle(target.foot_rotation[s], d.site_xmat[index.sole_site[s]].reshape(3, 3)) for s in Side
-        },
-        torso=_rotation_angle(target.torso_rotation, d.xmat[index.torso_body].reshape(3, 3)),
+        com=float(np.linalg.norm(d.subtree_com[robot.root_body] - target.com)),
+        position={s: float(np.linalg.norm(d.site_xpos[sites[s]] - target.foot_position[s])) for s in Side},
+        rotation={s: _rotation_angle(target.foot_rotation[s], d.site_xmat[sites[s]].reshape(3, 3)) for s in Side},
+        torso=_rotation_angle(target.torso_rotation, d.xmat[robot.torso_body].reshape(3, 3)),
     )
 
 
 def _iterate(
     cfg: mink.Configuration,
     tasks: _Tasks,
-    index: RobotIndex,
+    robot: RobotDescription,
     target: _Target,
     config: IKConfig,
     dt: float,
     iterations: int,
     where: str,
 ) -> tuple[int, _Residual]:
-    res = _residuals(cfg, index, target)
+    res = _residuals(cfg, robot, target)
     for it in range(iterations):
         if res.largest() < config.convergence_tolerance:
             return it, res
@@ -319,27 +316,16 @@ def _iterate(
                 f"IK produced a non-finite velocity at {where}: {v}; hint: check the model and the IK damping"
             )
         cfg.integrate_inplace(v, dt)
-        res = _residuals(cfg, index, target)
+        res = _residuals(cfg, robot, target)
     return iterations, res
 
 
-def _ik_model(model: mujoco.MjModel, config: IKConfig) -> mujoco.MjModel:
+def _ik_model(model: mujoco.MjModel, robot: RobotDescription, config: IKConfig) -> mujoco.MjModel:
     """A copy of ``model`` whose knee ranges start at ``config.min_knee_flexion``."""
     out = copy.deepcopy(model)
-    for side in Side:
-        try:
-            j = out.joint(f"{side.value}_knee").id
-        except KeyError:
-            raise ModelMismatch(f"model has no joint '{side.value}_knee' (IKConfig.min_knee_flexion)") from None
+    for j in robot.knee_joints.values():
         out.jnt_range[j, 0] = max(float(out.jnt_range[j, 0]), config.min_knee_flexion)
     return out
-
-
-def _initial_guess(model: mujoco.MjModel) -> FloatArray:
-    try:
-        return np.array(model.key(STAND_KEYFRAME).qpos, dtype=float)
-    except KeyError:
-        return np.array(model.qpos0, dtype=float)
 
 
 def _check_plan(plan: Plan) -> None:
@@ -350,55 +336,26 @@ def _check_plan(plan: Plan) -> None:
         )
 
 
-def stance_target(plan: Plan) -> _Target:
-    """The initial standing target: feet on ``plan.footholds[0]`` and ``[1]``, CoM at ``plan.start.com_rest``."""
-    _check_plan(plan)
-    assert plan.start is not None  # narrowed by _check_plan
-    pos: dict[Side, FloatArray] = {}
-    rot: dict[Side, FloatArray] = {}
-    for f in plan.footholds[:2]:
-        pos[f.foot] = np.array(f.position, dtype=float)
-        rot[f.foot] = matrix_from_quat(np.array(f.quat))
-    if set(pos) != set(Side):
-        raise InvalidPlan(
-            f"plan.footholds[0] and [1] must hold both feet, got {[f.foot.value for f in plan.footholds[:2]]}"
-        )
-    return _Target(
-        com=np.array(plan.start.com_rest, dtype=float),
-        foot_position=pos,
-        foot_rotation=rot,
-        torso_rotation=upright(list(rot.values())),
-        stance=dict.fromkeys(Side, True),
-    )
-
-
-_AT_LIMIT = 5e-3  # rad, a joint this close to its range end is reported as "at its limit"
 _HIGH_SHARE = 0.5  # a CoM residual mostly "below the target" means legs too short
-_LIMITED_TYPES = (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE))
-
-
-def joints_at_limits(model: mujoco.MjModel, q: FloatArray) -> list[str]:
-    """Names and values of the limited hinge/slide joints within ``_AT_LIMIT`` of a range end."""
-    out = []
-    for j in range(model.njnt):
-        if not model.jnt_limited[j] or int(model.jnt_type[j]) not in _LIMITED_TYPES:
-            continue
-        lo, hi = model.jnt_range[j]
-        v = float(q[model.jnt_qposadr[j]])
-        if v <= lo + _AT_LIMIT or v >= hi - _AT_LIMIT:
-            out.append(f"{model.joint(j).name} = {v:.3f} (range [{lo:g}, {hi:g}])")
-    return out
 
 
 def _unreachable(
-    plan: Plan, t: float, quantity: str, value: float, limit: float, at_limits: list[str], com_low: float
+    plan: Plan,
+    robot: RobotDescription,
+    t: float,
+    quantity: str,
+    value: float,
+    limit: float,
+    at_limits: list[str],
+    com_low: float,
 ) -> UnreachablePlan:
     step, phase = step_at(plan, t)
     where = "the start stance" if step is None and t <= plan.duration / 2 else f"step {step}"
+    legs = f"legs {robot.leg_length:.3f} m hip to sole, CoM {robot.straight_com_height:.3f} m with straight legs"
     if com_low > _HIGH_SHARE * value:
         hint = (
-            f"the CoM stays {com_low:.3f} m below its target: the legs (0.97 m hip to sole, CoM 1.068 m "
-            "with straight legs) are too short for it: lower com_height or shorten step_length"
+            f"the CoM stays {com_low:.3f} m below its target: the legs ({legs}) are too short for it: "
+            "lower com_height or shorten step_length"
         )
     elif at_limits:
         hint = (
@@ -406,7 +363,7 @@ def _unreachable(
             "dorsiflexion limit): raise com_height towards the standing CoM height or shorten step_length"
         )
     else:
-        hint = "the CoM and feet targets are inconsistent with the leg geometry (legs 0.97 m hip to sole)"
+        hint = f"the CoM and feet targets are inconsistent with the leg geometry ({legs})"
     extra = f" with {', '.join(at_limits)} at its limit" if at_limits else ""
     return UnreachablePlan(
         f"plan {plan.spec.name!r} is unreachable at t = {t:.3f} s ({where}; {phase}): IK {quantity} residual "
@@ -416,13 +373,20 @@ def _unreachable(
         quantity=quantity,
         value=value,
         limit=limit,
+        joints=tuple(j.split(" = ")[0] for j in at_limits),
     )
 
 
 def _check_reach(
-    plan: Plan, config: IKConfig, t: float, res: _Residual, cfg: mink.Configuration, target: _Target
+    plan: Plan,
+    robot: RobotDescription,
+    config: IKConfig,
+    t: float,
+    res: _Residual,
+    cfg: mink.Configuration,
+    target: _Target,
 ) -> None:
-    com_low = float(target.com[2] - cfg.data.subtree_com[1][2])
+    com_low = float(target.com[2] - cfg.data.subtree_com[robot.root_body][2])
     checks = [
         ("com", res.com, config.max_com_error),
         ("torso orientation", res.torso, config.max_torso_orientation_error),
@@ -433,31 +397,7 @@ def _check_reach(
         checks.append((f"{side.value} foot orientation", res.rotation[side], rot_limit))
     for quantity, value, limit in checks:
         if value > limit:
-            raise _unreachable(plan, t, quantity, value, limit, joints_at_limits(cfg.model, cfg.q), com_low)
-
-
-def stance_pose(model: mujoco.MjModel, plan: Plan, config: IKConfig | None = None) -> FloatArray:
-    """The initial standing configuration of ``plan``: feet flat on ``plan.footholds[0]`` and
-    ``[1]``, CoM at ``plan.start.com_rest``, torso upright; solved from the ``stand`` keyframe.
-
-    Returns:
-        qpos, shape (nq,).
-
-    Raises:
-        UnreachablePlan: the legs cannot reach the start stance (step ``None``, t = 0).
-        InvalidPlan: the plan is partial or lacks footholds.
-    """
-    config = config or IKConfig()
-    index = build_index(model)
-    target = stance_target(plan)
-    q0 = _initial_guess(model)
-    ik_model = _ik_model(model, config)
-    cfg = mink.Configuration(ik_model, q0)
-    tasks = _Tasks(ik_model, config, q0)
-    _set_targets(tasks, target, "t = 0 (start stance)")
-    _, res = _iterate(cfg, tasks, index, target, config, 1.0, config.stance_iterations, "t = 0 (start stance)")
-    _check_reach(plan, config, 0.0, res, cfg, target)
-    return np.array(cfg.q, dtype=float)
+            raise _unreachable(plan, robot, t, quantity, value, limit, joints_at_limits(cfg.model, cfg.q), com_low)
 
 
 def _sample_target(plan: Plan, k: int) -> _Target:
@@ -520,7 +460,11 @@ def _start_configuration(model: mujoco.MjModel, q_start: NDArray[np.floating]) -
 
 
 def solve_plan(
-    model: mujoco.MjModel, plan: Plan, config: IKConfig | None = None, q_start: NDArray[np.floating] | None = None
+    model: mujoco.MjModel,
+    plan: Plan,
+    config: IKConfig | None = None,
+    q_start: NDArray[np.floating] | None = None,
+    robot: RobotDescription | None = None,
 ) -> JointTrajectory:
     """Joint trajectories (q, q̇, q̈) tracking the whole plan; see the module docstring.
 
@@ -531,7 +475,9 @@ def solve_plan(
         q_start: the configuration the robot starts in, e.g. the initial ``qpos`` of the
             :class:`sim.scene.Scene` the plan will be walked in (so the simulation starts in its
             own start state, sole contacts included, and the IK does not solve the start stance
-            a second time); the first sample is solved from it. Default: :func:`stance_pose`.
+            a second time); the first sample is solved from it. Default: the plan's start stance
+            solved by :func:`models.solve_stance`.
+        robot: the model's robot description (default: :func:`models.describe_robot` of ``model``).
 
     Returns:
         The frozen :class:`JointTrajectory` on the plan's time grid.
@@ -541,21 +487,23 @@ def solve_plan(
         NonFiniteValue: a non-finite target or ``q_start``, or mink returned a non-finite velocity.
         ModelMismatch: ``q_start`` does not have the model's nq entries.
         UnreachablePlan: some sample's residual exceeds its limit (names the step and time).
+        models.StanceUnreachable: without ``q_start``, the start stance is out of reach.
     """
     config = config or IKConfig()
     started = time.perf_counter()
-    index = build_index(model)
+    robot = robot if robot is not None else describe_robot(model)
     _check_plan(plan)
     tr = plan.trajectory
     assert tr is not None  # narrowed by _check_plan
     n = len(tr.t)
     if q_start is None:
-        q_start = stance_pose(model, plan, config)
+        com_rest, feet = plan.start_targets()
+        q_start = np.array(solve_stance(model, com_rest, feet, robot=robot).qpos)
     else:
         q_start = _start_configuration(model, q_start)
-    ik_model = _ik_model(model, config)
+    ik_model = _ik_model(model, robot, config)
     cfg = mink.Configuration(ik_model, q_start)
-    tasks = _Tasks(ik_model, config, _initial_guess(model))
+    tasks = _Tasks(ik_model, config, np.array(robot.stand_qpos))
     q = np.empty((n, model.nq))
     iters = np.zeros(n, dtype=int)
     com = np.empty(n)
@@ -567,13 +515,13 @@ def solve_plan(
         where = f"t = {tr.t[k]:.3f} s (sample {k})"
         target = _sample_target(plan, k)
         _set_targets(tasks, target, where)
-        iters[k], res = _iterate(cfg, tasks, index, target, config, tr.dt, config.max_iterations, where)
-        _check_reach(plan, config, float(tr.t[k]), res, cfg, target)
+        iters[k], res = _iterate(cfg, tasks, robot, target, config, tr.dt, config.max_iterations, where)
+        _check_reach(plan, robot, config, float(tr.t[k]), res, cfg, target)
         q[k] = cfg.q
         com[k], torso[k] = res.com, res.torso
         for s in Side:
             pos[s][k], rot[s][k] = res.position[s], res.rotation[s]
-            sole_quat[s][k] = _quat_of(cfg.data.site_xmat[index.sole_site[s]])
+            sole_quat[s][k] = _quat_of(cfg.data.site_xmat[robot.feet[s].site])
     qd, qdd = differentiate(model, q, tr.dt, config.smoothing_time)
     if not (np.all(np.isfinite(qd)) and np.all(np.isfinite(qdd))):
         bad = int(np.argmax(~np.all(np.isfinite(qd), axis=1) | ~np.all(np.isfinite(qdd), axis=1)))

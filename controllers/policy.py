@@ -32,6 +32,30 @@ MODE_SAFE = "safe"
 
 
 @dataclass(frozen=True)
+class TickFailure:
+    """Why one tick could not apply a solve.
+
+    Attributes:
+        message: what happened, where and when.
+        time: plan time of the tick, in [s].
+        quantity: what failed (``"qp"``, ``"torque"``, ``"schedule"``).
+        joint: the joint whose limit a solution broke, if any.
+        value: the offending value (a torque, in [N m]), if any.
+        limit: the limit it broke, if any.
+    """
+
+    message: str
+    time: float
+    quantity: str
+    joint: str | None = None
+    value: float | None = None
+    limit: float | None = None
+
+    def __str__(self) -> str:
+        return self.message
+
+
+@dataclass(frozen=True)
 class FailurePolicyConfig:
     """Failure handling.
 
@@ -70,13 +94,18 @@ class FailurePolicy:
         self._consecutive = 0
         self._q_hold: FloatArray | None = None
         self.mode = MODE_OK
-        self.failure: str | None = None
+        self.detail: TickFailure | None = None
         self.failed_ticks = 0
 
     @property
     def failed(self) -> bool:
         """Whether the run has ended as a controller failure (safe mode)."""
         return self.mode == MODE_SAFE
+
+    @property
+    def failure(self) -> str | None:
+        """Why the run failed (``None`` while it has not)."""
+        return None if self.detail is None else self.detail.message
 
     def _safe(self, q: FloatArray, qd: FloatArray) -> FloatArray:
         if self._q_hold is None:
@@ -85,7 +114,7 @@ class FailurePolicy:
         return np.clip(tau, self._tau_min, self._tau_max)
 
     def apply(
-        self, tau: FloatArray | None, q: FloatArray, qd: FloatArray, reason: str | None, fatal: bool = False
+        self, tau: FloatArray | None, q: FloatArray, qd: FloatArray, reason: TickFailure | None, fatal: bool = False
     ) -> tuple[FloatArray, str]:
         """Torques to apply this tick and the mode.
 
@@ -107,11 +136,11 @@ class FailurePolicy:
         self._consecutive += 1
         if fatal or self._last is None or self._consecutive > self.config.hold_ticks:
             self.mode = MODE_SAFE
-            if fatal or self._last is None:
-                self.failure = reason
-            else:
+            if reason is not None and not (fatal or self._last is None):
                 hold = self.config.hold_ticks
-                self.failure = f"{self._consecutive} consecutive failed ticks (hold_ticks {hold}); last: {reason}"
+                text = f"{self._consecutive} consecutive failed ticks (hold_ticks {hold}); last: {reason.message}"
+                reason = TickFailure(text, reason.time, reason.quantity, reason.joint, reason.value, reason.limit)
+            self.detail = reason
             return self._safe(q, qd), MODE_SAFE
         self.mode = MODE_HOLD
         return self._last, MODE_HOLD

@@ -53,7 +53,11 @@ class QPSettings:
         eps_abs, eps_rel: absolute and relative tolerances. OSQP's default 1e-3 gives errors of
             several N in the contact forces; 1e-4 about 1 N at half the iterations of 1e-5
             (measured on the walking QP: median 25 vs 55 iterations, same tracking).
-        max_iter: ADMM iteration cap.
+        max_iter: ADMM iteration cap. 2000: the hardest ticks are lift-offs, where a foot's normal
+            forces go to zero and the warm start is poor; measured on 10-step walks on the 10 deg
+            slope at double_support_fraction 0.5, the most iterations any tick needed was 675 on
+            ``models/biped`` and 1180 on ``models/biped_160`` (at 1000, that one tick ended
+            "solved inaccurate" with residuals above ``inaccurate_tolerance``).
         time_limit: OSQP's wall-time cap per solve, in [s]; 0 disables it (the default): a
             wall-clock limit makes a simulated run depend on the machine's load (measured: a
             2 ms limit tripped at 0 iterations while another job loaded both cores, because OSQP
@@ -74,7 +78,7 @@ class QPSettings:
 
     eps_abs: float = 1e-4
     eps_rel: float = 1e-4
-    max_iter: int = 1000
+    max_iter: int = 2000
     time_limit: float = 0.0
     check_termination: int = 5
     polishing: bool = False

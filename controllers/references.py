@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers.ik import JointTrajectory
-from controllers.robot import FREE_DOFS
+from models.contract import FREE_DOFS
 from planner.plan import Plan, frozen
 from planner.side import Side
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 
 import mujoco
@@ -32,12 +32,13 @@ from controllers.contacts import (
 )
 from controllers.errors import InvalidPlan
 from controllers.ik import JointTrajectory
-from controllers.policy import MODE_SAFE, FailurePolicy, FailurePolicyConfig
+from controllers.policy import MODE_SAFE, FailurePolicy, FailurePolicyConfig, TickFailure
 from controllers.qp_backend import QPSettings, QPSolution, SparseQP
 from controllers.references import SIDES, build_references
-from controllers.robot import FREE_DOFS, RobotIndex, build_index
 from controllers.schedule import ContactSchedule, FootPhase, ScheduleConfig
 from controllers.tasks import PDGains, jacobian_rate_product, orientation_error
+from models.contract import FREE_DOFS
+from models.robot import RobotDescription, describe_robot
 from planner.plan import Plan
 from planner.rotations import matrix_from_quat
 from planner.side import Side
@@ -55,10 +56,24 @@ _MOMENT_ARM = 0.1  # m, scale of the yaw-moment variable (about the sole half le
 _STRUCTURAL = 1e-12  # |entry| below which a constant matrix entry is structurally zero
 
 
+REFERENCE_WEIGHT = 70.0 * 9.81  # [N] models/biped's weight, for which the weights below were chosen
+REFERENCE_LEG = 0.97  # [m] its leg length, hip to sole
+LEG_ROUNDING = 6  # decimals (1 um) of the leg length in the moment scale (makes models/biped's exactly 1)
+
+
 @dataclass(frozen=True)
 class WBCWeights:
     """Cost weights of the QP (see :class:`WholeBodyController`), each per squared SI unit of
-    its residual.
+    its residual, chosen for ``models/biped`` (70 kg, 0.97 m legs).
+
+    For another robot the controller applies :meth:`for_robot`: the weights on forces scale by
+    (W_ref / W)^2 and those on moments by (W_ref L_ref / (W L))^2 (W the robot's weight, L its leg
+    length), so that the cost compares forces as shares of the weight and moments as shares of
+    weight times size, as the motion tasks (accelerations) already are. Without it the QP's
+    trade-offs depend on the robot's mass: measured on ``models/biped_160`` (55 kg, 0.848 m legs)
+    on exact terrain, the friction margin p05 of ``convex`` was 0.19 with the 70 kg weights and 0.27
+    with the scaled ones (``flat`` 0.24 and 0.29; ``models/biped``: 0.245 and 0.282, unchanged,
+    every factor being exactly 1 for it).
 
     Attributes:
         com: CoM acceleration task in single support, per (m/s^2)^2.
@@ -112,6 +127,21 @@ class WBCWeights:
     moment: float = 8e-4
     yaw_moment: float = 1e-3
     unload: float = 1e-3
+
+    def for_robot(self, weight: float, leg_length: float) -> WBCWeights:
+        """These weights for a robot of ``weight`` [N] and ``leg_length`` [m] (class docstring)."""
+        force = (REFERENCE_WEIGHT / weight) ** 2
+        moment = (REFERENCE_WEIGHT * REFERENCE_LEG / (weight * round(leg_length, LEG_ROUNDING))) ** 2
+        return replace(
+            self,
+            normal_force=self.normal_force * force,
+            internal_force=self.internal_force * force,
+            tangential_force=self.tangential_force * force,
+            unload=self.unload * force,
+            moment=self.moment * moment,
+            yaw_moment=self.yaw_moment * moment,
+            angular_momentum=self.angular_momentum * moment,
+        )
 
 
 @dataclass(frozen=True)
@@ -307,6 +337,7 @@ class WholeBodyController:
         friction: the terrain's friction coefficient mu (default ``plan.terrain.friction``).
         solver: a QP backend built for this controller's masks (tests inject failing ones);
             default a new :class:`~controllers.qp_backend.SparseQP`.
+        robot: the model's robot description (default: :func:`models.describe_robot` of ``model``).
     """
 
     def __init__(
@@ -317,11 +348,13 @@ class WholeBodyController:
         config: WBCConfig | None = None,
         friction: float | None = None,
         solver: SparseQP | None = None,
+        robot: RobotDescription | None = None,
     ):
         self.model = model
         self.plan = plan
         self.config = config or WBCConfig()
-        self.index: RobotIndex = build_index(model)
+        self.robot = robot if robot is not None else describe_robot(model)
+        self.weights = self.config.weights.for_robot(self.robot.weight, self.robot.leg_length)
         mu = plan.terrain.friction if friction is None else friction
         if not (math.isfinite(mu) and mu > 0):
             raise InvalidPlan(f"terrain friction must be finite and > 0, got {mu!r}")
@@ -332,12 +365,12 @@ class WholeBodyController:
             model,
             plan,
             joint_trajectory,
-            self.index.pelvis_body,
-            (self.index.sole_site[SIDES[0]], self.index.sole_site[SIDES[1]]),
+            self.robot.root_body,
+            (self.robot.feet[SIDES[0]].site, self.robot.feet[SIDES[1]].site),
         )
         self.schedule = ContactSchedule(plan, self.config.schedule)
-        self.policy = FailurePolicy(self.config.policy, self.index.tau_min, self.index.tau_max)
-        self.sensor = ContactSensor(model, self.index)
+        self.policy = FailurePolicy(self.config.policy, self.robot.actuators.tau_min, self.robot.actuators.tau_max)
+        self.sensor = ContactSensor(model, self.robot)
         self._foothold_rot = {id(f): matrix_from_quat(np.array(f.quat)) for f in plan.footholds}
         self._prepare_problem()
         self.qp = solver if solver is not None else SparseQP(self.p_mask, self.a_mask, self.config.qp)
@@ -360,7 +393,7 @@ class WholeBodyController:
             raise InvalidPlan("joint trajectory time grid differs from the plan's; hint: run solve_plan(model, plan)")
 
     def _prepare_problem(self) -> None:
-        m, ix = self.model, self.index
+        m, robot = self.model, self.robot
         nv = m.nv
         nj = nv - FREE_DOFS
         self._nv = nv
@@ -376,10 +409,10 @@ class WholeBodyController:
         self.m = r_norm0 + 2 * CORNERS
         self._c_w = [slice(nv + NV_CONTACT * i, nv + NV_CONTACT * (i + 1)) for i in range(2)]
         # scaling of the contact variables: corner normals, shear, yaw moment
-        weight = ix.weight
+        weight = robot.weight
         self._s_v = np.array([weight / (2 * CORNERS)] * CORNERS + [weight / 2] * 2 + [weight / 2 * _MOMENT_ARM])
-        self._corner_map = [shared_tangential_map(ix.corners_sole[s]) * self._s_v for s in SIDES]  # (12, 7)
-        self._wrench_map = [local_wrench_map(ix.corners_sole[s]) * self._s_v for s in SIDES]  # (6, 7)
+        self._corner_map = [shared_tangential_map(robot.feet[s].sole.corners) * self._s_v for s in SIDES]  # (12, 7)
+        self._wrench_map = [local_wrench_map(robot.feet[s].sole.corners) * self._s_v for s in SIDES]  # (6, 7)
         pyramid = pyramid_matrix(self.mu_qp)
         fric_rows = [pyramid @ k for k in self._corner_map]
         norm_rows = [k[FORCE_DIM - 1 :: FORCE_DIM] for k in self._corner_map]
@@ -389,7 +422,7 @@ class WholeBodyController:
         for s in SIDES:
             dofs = np.zeros(nv, dtype=bool)
             dofs[:FREE_DOFS] = True
-            dofs[ix.leg_dofs[s]] = True
+            dofs[robot.feet[s].leg_dofs] = True
             foot_dofs.append(dofs)
         a_mask = np.zeros((self.m, self.n), dtype=bool)
         a_mask[:nv, :nv] = chain
@@ -416,8 +449,8 @@ class WholeBodyController:
             self._A[self._r_norm[i], self._c_w[i]] = np.where(a_mask[self._r_norm[i], self._c_w[i]], norm_rows[i], 0.0)
             self._l[self._r_fric[i]] = -np.inf
             self._u[self._r_fric[i]] = 0.0
-        self._tau_lo = ix.tau_min.copy()
-        self._tau_hi = ix.tau_max.copy()
+        self._tau_lo = robot.actuators.tau_min.copy()
+        self._tau_hi = robot.actuators.tau_max.copy()
         # task rows: CoM 3 | angular momentum 3 | torso 3 | left sole 6 | right sole 6 | posture nj
         self._k_swing = [slice(_TASK_ROWS_FIXED + WRENCH * i, _TASK_ROWS_FIXED + WRENCH * (i + 1)) for i in range(2)]
         self._k_feet = slice(_TASK_ROWS_FIXED, _TASK_ROWS_FIXED + 2 * WRENCH)
@@ -426,7 +459,7 @@ class WholeBodyController:
         self._T[self._k_post, FREE_DOFS:] = np.eye(nj)
         self._b = np.zeros(self._k_post.stop)
         self._w = np.zeros(self._k_post.stop)
-        w = self.config.weights
+        w = self.weights
         # _w[0:3] (CoM) depends on the stance and is set every tick with the sole rows
         self._w[3:6] = w.angular_momentum
         self._w[6:9] = w.torso
@@ -440,8 +473,8 @@ class WholeBodyController:
         base = np.diag(reg * self._s_v**2) + w.moment * (tilt.T @ tilt) + w.internal_force * np.outer(mode, mode)
         self._contact_p = base
         self._w_normal = w.normal_force * self._s_v[0] ** 2  # per scaled unit^2
-        self._load = ix.total_mass
-        self._gravity = float(np.linalg.norm(ix.gravity))
+        self._load = robot.total_mass
+        self._gravity = float(np.linalg.norm(robot.gravity))
         self._unload_p = np.diag(np.full(NV_CONTACT, w.unload) * self._s_v**2)
         self._p_block = [
             np.ix_(np.arange(self._c_w[i].start, self._c_w[i].stop), np.arange(self._c_w[i].start, self._c_w[i].stop))
@@ -462,8 +495,8 @@ class WholeBodyController:
         self._fn_lo = self.config.min_normal_force
         self._fn_hi = self.config.max_normal_force
         self._M = np.zeros((nv, nv))
-        self._sites = [ix.sole_site[s] for s in SIDES]
-        self._bodies = [ix.foot_body[s] for s in SIDES]
+        self._sites = [robot.feet[s].site for s in SIDES]
+        self._bodies = [robot.feet[s].body for s in SIDES]
         self._r_force = [np.eye(3), np.eye(3)]
         self._zero_forces = MappingProxyType({s: np.zeros(3) for s in SIDES})
         self._zero_corners = MappingProxyType({s: np.zeros((CORNERS, 3)) for s in SIDES})
@@ -481,6 +514,11 @@ class WholeBodyController:
         """Why the run failed (``None`` while it has not)."""
         return self.policy.failure
 
+    @property
+    def failure_detail(self) -> TickFailure | None:
+        """Why the run failed, as a record (``None`` while it has not)."""
+        return self.policy.detail
+
     # ------------------------------------------------------------------ tick
 
     def compute(self, data: mujoco.MjData) -> TickResult:
@@ -496,10 +534,11 @@ class WholeBodyController:
         phases = self.schedule.update(t, touching, {s: data.site_xpos[self._sites[i]] for i, s in enumerate(SIDES)})
         stance = MappingProxyType({s: phases[s].stance for s in SIDES})
         if self.policy.mode == MODE_SAFE:
-            tau, mode = self.policy.apply(None, q_j, qd_j, self.policy.failure)
+            tau, mode = self.policy.apply(None, q_j, qd_j, self.policy.detail)
             return self._result(t, k, tau, mode, _skipped("skipped (safe mode)"), None, stance, started)
         if self.schedule.failure is not None:
-            tau, mode = self.policy.apply(None, q_j, qd_j, self.schedule.failure, fatal=True)
+            failure = TickFailure(self.schedule.failure, t, "schedule")
+            tau, mode = self.policy.apply(None, q_j, qd_j, failure, fatal=True)
             return self._result(t, k, tau, mode, _skipped("skipped (schedule failure)"), None, stance, started)
         self._assemble(data, t, k, phases)
         built = time.perf_counter()
@@ -530,10 +569,10 @@ class WholeBodyController:
         lo[FREE_DOFS:nv] = self._tau_lo - h[FREE_DOFS:]
         up[FREE_DOFS:nv] = self._tau_hi - h[FREE_DOFS:]
         # Jacobians, straight into the task rows
-        pelvis = self.index.pelvis_body
+        pelvis = self.robot.root_body
         mujoco.mj_jacSubtreeCom(m, data, self._t_com, pelvis)
         mujoco.mj_angmomMat(m, data, self._t_h, pelvis)
-        mujoco.mj_jacBody(m, data, None, self._t_torso, self.index.torso_body)
+        mujoco.mj_jacBody(m, data, None, self._t_torso, self.robot.torso_body)
         for i in range(2):
             site = self._sites[i]
             mujoco.mj_jacSite(m, data, self._t_jp[i], self._t_jr[i], site)
@@ -556,12 +595,12 @@ class WholeBodyController:
             - ch_dot_qd[3:6]
         )
         g = cfg.torso_gains
-        r_torso = data.xmat[self.index.torso_body].reshape(3, 3)
+        r_torso = data.xmat[self.robot.torso_body].reshape(3, 3)
         b[6:9] = g.kp * orientation_error(ref.torso_rotation[k], r_torso) - g.kd * tqd[6:9]
         # soles: stance rows, wrench columns, swing tasks
         A[self._r_con_all, :nv] = T[self._k_feet]
         n_stance = sum(1 for s_ in SIDES if phases[s_].stance)
-        self._w[0:3] = self.config.weights.com_double_support if n_stance == len(SIDES) else self.config.weights.com
+        self._w[0:3] = self.weights.com_double_support if n_stance == len(SIDES) else self.weights.com
         share = self._load * (self._gravity + ref.com_acceleration[k][2]) / (CORNERS * max(n_stance, 1)) / self._s_v[0]
         for i, side in enumerate(SIDES):
             phase = phases[side]
@@ -604,7 +643,7 @@ class WholeBodyController:
         # cost: P_aa = Tᵀ W T + w_qdd I, q_a = -Tᵀ W b
         wt = self._w[:, None] * T
         pqq = T.T @ wt
-        pqq.flat[:: nv + 1] += cfg.weights.qdd
+        pqq.flat[:: nv + 1] += self.weights.qdd
         self._P[:nv, :nv] = pqq
         self._qvec[:nv] = -(wt.T @ b)
 
@@ -639,10 +678,10 @@ class WholeBodyController:
         )
         return out
 
-    def _torques(self, sol: QPSolution, t: float) -> tuple[FloatArray | None, str | None]:
+    def _torques(self, sol: QPSolution, t: float) -> tuple[FloatArray | None, TickFailure | None]:
         """Joint torques of a successful solve, or why it cannot be used."""
         if not sol.success or sol.x is None:
-            return None, f"QP {sol.status} at t = {t:.3f} s after {sol.iterations} iterations"
+            return None, TickFailure(f"QP {sol.status} at t = {t:.3f} s after {sol.iterations} iterations", t, "qp")
         # rows 6..nv: A_tau x = M_j a - (J^T R6 E S_v)_j v and l_tau = tau_min - h_j, so tau = A_tau x + h_j
         nv = self._nv
         tau = self._A[FREE_DOFS:nv] @ sol.x - (self._l[FREE_DOFS:nv] - self._tau_lo)
@@ -650,11 +689,13 @@ class WholeBodyController:
         over = np.maximum(self._tau_lo - slack - tau, tau - self._tau_hi - slack)
         if not np.isfinite(tau).all() or over.max() > 0:
             j = int(np.argmax(over)) if np.isfinite(over).all() else int(np.argmin(np.isfinite(tau)))
-            joint = self.model.joint(self.model.dof_jntid[j + FREE_DOFS]).name
-            return None, (
+            joint = self.robot.joint_names[j]
+            limit = self._tau_hi[j] if tau[j] > self._tau_hi[j] else self._tau_lo[j]
+            message = (
                 f"QP solution at t = {t:.3f} s violates the torque limit of {joint}: "
                 f"{tau[j]:.1f} N m outside [{self._tau_lo[j]:g}, {self._tau_hi[j]:g}]"
             )
+            return None, TickFailure(message, t, "torque", joint, float(tau[j]), float(limit))
         return np.clip(tau, self._tau_lo, self._tau_hi), None
 
     def _result(
@@ -668,7 +709,7 @@ class WholeBodyController:
         stance: Mapping[Side, bool],
         started: float,
     ) -> TickResult:
-        ctrl = self.index.torque_to_ctrl(tau)
+        ctrl = self.robot.torque_to_ctrl(tau)
         if sol is not None and sol.x is not None:
             x = sol.x
             phi = [(self._corner_map[i] @ x[self._c_w[i]]).reshape(CORNERS, FORCE_DIM) for i in range(2)]

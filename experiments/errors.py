@@ -13,3 +13,11 @@ class ConfigError(ExperimentError):
 
 class RunDirError(ExperimentError):
     """The output directory cannot be used (not writable, holds another kind of run)."""
+
+
+class RunDirExists(RunDirError):
+    """The output directory already holds a run (use another ``--out``, or ``--force``)."""
+
+
+class TooLarge(ConfigError):
+    """A walk would take more memory than the limit (``planner.budget.MEMORY_LIMIT``)."""

@@ -24,13 +24,16 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from planner.plan import Foothold, Plan
 from planner.side import Side
+
+if TYPE_CHECKING:
+    from experiments.failure import Failure
 
 FloatArray = NDArray[np.float64]
 
@@ -50,6 +53,8 @@ METRIC_KEYS = (
     "slip_max_distance",
     "friction_margin_min",
     "friction_margin_p05",
+    "friction_margin_min_all_contacts",
+    "friction_margin_p05_all_contacts",
     "friction_margin_qp_min",
     "cop_offset_max",
     "qp_failures",
@@ -107,7 +112,7 @@ def compute_metrics(
     apexes: Sequence[ApexCrossing],
     *,
     fell: bool,
-    failure: str | None,
+    failure: Failure | None,
     wall_time: float,
 ) -> dict[str, Any]:
     """The fixed metrics of a walk (SI units; ``None`` where a quantity never occurred).
@@ -118,7 +123,7 @@ def compute_metrics(
         touchdowns: realised landings.
         apexes: realised apex crossings.
         fell: whether the robot fell.
-        failure: the reason the run ended early, or None.
+        failure: why the run ended early, or None (stored as its record).
         wall_time: s of wall-clock time the closed loop took.
     """
     t = np.asarray(log["t"], float)
@@ -181,7 +186,7 @@ def compute_metrics(
     slip_dist = max((float(np.max(log[f"{s.value}_slip_distance"])) for s in sides if n), default=0.0)
     return {
         "fell": bool(fell),
-        "failure": failure,
+        "failure": None if failure is None else failure.to_json(),
         "steps_planned": len(plan.steps),
         "steps_completed": steps_completed,
         "sim_time": sim_time,
@@ -205,3 +210,19 @@ def compute_metrics(
         "qp_solve_time_p99": _nan_stat(lambda a: np.percentile(a, 99), solve),
         "per_step": per_step,
     }
+
+
+def empty_metrics(plan: Plan | None, *, failure: Failure | None, wall_time: float) -> dict[str, Any]:
+    """The fixed metrics of a run that simulated nothing (planning or the start stance failed, or
+    it was interrupted first): every key of :data:`METRIC_KEYS`, ``None`` where nothing was measured.
+    """
+    out: dict[str, Any] = dict.fromkeys(METRIC_KEYS)
+    out |= {
+        "fell": False,
+        "failure": None if failure is None else failure.to_json(),
+        "wall_time": wall_time,
+        "steps_planned": len(plan.steps) if plan is not None else None,
+        "steps_completed": 0 if plan is not None else None,
+        "per_step": [],
+    }
+    return out

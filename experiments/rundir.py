@@ -1,111 +1,126 @@
-"""A run directory that loses nothing: atomic JSON writes, an append-only JSONL event log flushed
-as it goes, and a ``status.json`` written last (running -> done | failed | interrupted).
+"""A run directory holds exactly one run and loses nothing.
+
+* A directory that already holds a run (any of :data:`RUN_MARKERS`) is refused
+  (:class:`~experiments.errors.RunDirExists`) unless ``force``, which empties it first: no file of
+  an earlier run survives next to the new one. A non-empty directory that holds no run is never
+  emptied.
+* Records are written atomically (:mod:`experiments.records`); the event log ``events.jsonl`` is
+  append-only, one JSON object a line flushed as it happens, every line carrying the run's id.
+* ``status.json`` is written last (running -> done | failed | interrupted), with the run id and
+  the configuration hash: a directory whose status is not ``done``/``failed`` is incomplete.
 """
 
 from __future__ import annotations
 
+import enum
 import json
-import math
 import os
+import shutil
 import signal
-import tempfile
 import time
+import uuid
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from types import FrameType
 from typing import Any
 
-import numpy as np
+from experiments.errors import RunDirError, RunDirExists
+from experiments.records import read_json, to_jsonable, write_json
 
-from experiments.errors import RunDirError
-
-STATUS_RUNNING = "running"
-STATUS_DONE = "done"
-STATUS_FAILED = "failed"
-STATUS_INTERRUPTED = "interrupted"
+RUN_MARKERS = ("manifest.json", "status.json", "events.jsonl", "metrics.json", "log.npz", "log.partial", "plan.json")
 
 
-def to_jsonable(obj: Any) -> Any:
-    """Plain JSON data: numpy scalars and arrays converted, non-finite floats to ``None``."""
-    if isinstance(obj, dict):
-        return {str(k): to_jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [to_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return to_jsonable(obj.tolist())
-    if isinstance(obj, np.generic):
-        return to_jsonable(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
+class RunStatus(enum.StrEnum):
+    """The life of a run (``status.json``)."""
+
+    RUNNING = "running"
+    DONE = "done"
+    FAILED = "failed"
+    INTERRUPTED = "interrupted"
 
 
-def write_json(path: Path, data: Any) -> None:
-    """Write JSON atomically (temporary file + rename), strict about NaN (converted to null)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(to_jsonable(data), f, indent=2, allow_nan=False)
-            f.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+FINISHED = (RunStatus.DONE, RunStatus.FAILED)  # deterministic outcomes: a run with the same hash is reusable
 
 
-def write_npz(path: Path, arrays: dict[str, np.ndarray], compress: bool = True) -> None:
-    """Write an npz atomically (compressed unless ``compress`` is False: partial flushes)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=".npz")
-    os.close(fd)
-    try:
-        if compress:
-            np.savez_compressed(tmp, **arrays)  # type: ignore[arg-type]
+def new_run_id() -> str:
+    """A fresh run id (a random UUID, hex): tells apart two runs written into the same directory."""
+    return uuid.uuid4().hex[:16]
+
+
+def is_run_dir(path: Path) -> bool:
+    """Whether ``path`` holds (part of) a run."""
+    return any((path / name).exists() for name in RUN_MARKERS)
+
+
+def read_status(path: Path) -> dict[str, Any] | None:
+    """The status record of a run directory, if any."""
+    data = read_json(path / "status.json")
+    return data if isinstance(data, dict) else None
+
+
+def _empty(path: Path) -> None:
+    for entry in path.iterdir():
+        if entry.is_dir() and not entry.is_symlink():
+            shutil.rmtree(entry)
         else:
-            np.savez(tmp, **arrays)  # type: ignore[arg-type]
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+            entry.unlink()
 
 
 class RunDir:
-    """One run's output directory."""
+    """One run's output directory (module docstring).
 
-    def __init__(self, path: str | Path) -> None:
+    Args:
+        path: the directory (created if missing).
+        run_id: the run's id, written on every event and in the status.
+        force: replace a run already there (its files are removed first).
+
+    Raises:
+        RunDirExists: ``path`` holds a run and ``force`` is false.
+        RunDirError: ``path`` cannot be created or written, or is a non-empty directory without a
+            run.
+    """
+
+    def __init__(self, path: str | Path, run_id: str, *, force: bool = False) -> None:
         self.path = Path(path)
+        self.run_id = run_id
+        if self.path.exists() and not self.path.is_dir():
+            raise RunDirError(f"the output path {self.path} is a file; choose a directory for --out")
+        if self.path.is_dir() and any(self.path.iterdir()):
+            if not is_run_dir(self.path):
+                raise RunDirError(
+                    f"the output directory {self.path} is not empty and holds no run; choose a new or empty --out"
+                )
+            if not force:
+                status = read_status(self.path) or {}
+                raise RunDirExists(
+                    f"the output directory {self.path} already holds a run (status {status.get('status', 'unknown')}, "
+                    f"run {status.get('run', 'unknown')}); choose another --out, or pass --force to replace it"
+                )
+            try:
+                _empty(self.path)
+            except OSError as exc:
+                raise RunDirError(f"cannot empty the output directory {self.path} for --force: {exc}") from None
         try:
             self.path.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise RunDirError(f"cannot create the output directory {self.path}: {exc}; choose another --out") from None
         if not os.access(self.path, os.W_OK):
             raise RunDirError(f"the output directory {self.path} is not writable; choose another --out")
-        self._events = (self.path / "events.jsonl").open("a", encoding="utf-8")
+        self._events = (self.path / "events.jsonl").open("x", encoding="utf-8")
 
     def file(self, name: str) -> Path:
         """Path of a file in the run directory."""
         return self.path / name
 
-    def status(self) -> dict[str, Any] | None:
-        """The current status record, if any."""
-        p = self.path / "status.json"
-        if not p.is_file():
-            return None
-        try:
-            data = json.loads(p.read_text())
-        except (OSError, json.JSONDecodeError):
-            return None
-        return data if isinstance(data, dict) else None
-
-    def set_status(self, status: str, **info: Any) -> None:
+    def set_status(self, status: RunStatus, **info: Any) -> None:
         """Write ``status.json`` (atomically)."""
-        write_json(self.path / "status.json", {"status": status, "time": time.time(), **info})
+        write_json(self.path / "status.json", {"status": status.value, "run": self.run_id, "time": time.time(), **info})
 
     def event(self, kind: str, **data: Any) -> None:
-        """Append one event to ``events.jsonl`` and flush it to disk."""
-        self._events.write(json.dumps(to_jsonable({"event": kind, **data}), allow_nan=False) + "\n")
+        """Append one event (with the run id) to ``events.jsonl`` and flush it to disk."""
+        record = {"run": self.run_id, "event": kind, **data}
+        self._events.write(json.dumps(to_jsonable(record), allow_nan=False) + "\n")
         self._events.flush()
 
     def close(self) -> None:

@@ -2,12 +2,21 @@
 saved as ``log.npz``; plus the events detected from MuJoCo's side (touchdowns, apex crossings).
 
 Channel names and shapes are listed in :mod:`experiments.metrics`.
+
+While a walk runs, :meth:`TickLog.flush` appends the rows recorded since the last flush to a new
+part file ``log.partial/part-NNNNN.npz`` (uncompressed), so the bytes written grow linearly with
+the walk (rewriting the whole log at every flush grew quadratically: about 0.7 GB written for a
+100-step walk). At the end :func:`finish_log` writes ``log.npz`` (compressed, whole) and removes
+the parts; :func:`load_log` reads either, so a killed run's log is still there up to its last
+flush.
 """
 
 from __future__ import annotations
 
 import math
+import shutil
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -15,12 +24,15 @@ from numpy.typing import NDArray
 
 from controllers.wbc import TickResult
 from experiments.metrics import ApexCrossing, Touchdown
+from experiments.records import write_npz
 from planner.plan import Plan
 from planner.side import Side
 from sim.measure import LOAD_THRESHOLD, Measurement
 
 FloatArray = NDArray[np.float64]
 
+LOG_FILE = "log.npz"
+PARTIAL_DIR = "log.partial"  # the parts written while the walk runs
 MAX_CONTACTS = 32  # columns of the per-contact margin log (the feet make 8-16 on a heightfield)
 MODES = {"ok": 0, "hold": 1, "safe": 2}
 _SIDES = tuple(Side)  # the index order of sim.measure.Contacts.side
@@ -44,6 +56,9 @@ class TickLog:
     def __init__(self, capacity: int, plan: Plan) -> None:
         self.capacity = capacity
         self.n = 0
+        self.flushed = 0  # rows already in part files
+        self.parts = 0
+        self.bytes_written = 0
         self.plan = plan
         n = capacity
 
@@ -140,6 +155,47 @@ class TickLog:
     def view(self) -> dict[str, np.ndarray]:
         """The filled rows of every channel."""
         return {k: v[: self.n] for k, v in self.arrays.items()}
+
+    @property
+    def bytes_per_tick(self) -> int:
+        """Memory of one row of every channel, in bytes."""
+        return sum(v.itemsize * (v.size // max(len(v), 1)) for v in self.arrays.values())
+
+    def flush(self, run_dir: Path) -> int:
+        """Write the rows recorded since the last flush to the next part file; returns its size in
+        bytes (0 when there is nothing new).
+        """
+        if self.n == self.flushed:
+            return 0
+        rows = {k: v[self.flushed : self.n] for k, v in self.arrays.items()}
+        size = write_npz(run_dir / PARTIAL_DIR / f"part-{self.parts:05d}.npz", rows, compress=False)
+        self.flushed, self.parts, self.bytes_written = self.n, self.parts + 1, self.bytes_written + size
+        return size
+
+
+def finish_log(run_dir: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write the whole log as ``log.npz`` (compressed) and remove the part files."""
+    write_npz(run_dir / LOG_FILE, arrays)
+    shutil.rmtree(run_dir / PARTIAL_DIR, ignore_errors=True)
+
+
+def load_log(run_dir: Path) -> dict[str, np.ndarray] | None:
+    """A run's log: ``log.npz``, or the concatenated part files of a run that did not finish;
+    ``None`` when there is neither.
+    """
+    full = run_dir / LOG_FILE
+    if full.is_file():
+        with np.load(full) as data:
+            return {k: data[k] for k in data.files}
+    parts = sorted((run_dir / PARTIAL_DIR).glob("part-*.npz"))
+    if not parts:
+        return None
+    chunks: dict[str, list[np.ndarray]] = {}
+    for part in parts:
+        with np.load(part) as data:
+            for k in data.files:
+                chunks.setdefault(k, []).append(data[k])
+    return {k: np.concatenate(v) for k, v in chunks.items()}
 
 
 class EventDetector:

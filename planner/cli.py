@@ -1,8 +1,10 @@
 """Command line: ``python -m planner {plan,presets,preset,check,bench} ...``.
 
-Errors print a message and exit non-zero, never a traceback:
+Errors print a message and exit non-zero, never a traceback (the exit codes of
+:mod:`planner.exitcodes`, shared by every footplace command):
 
-* exit 2: bad arguments or an invalid spec (every problem listed);
+* exit 1: ``check --strict`` found an infeasible phase;
+* exit 2: bad arguments, an invalid spec (every problem listed) or a plan above the memory limit;
 * exit 3: planning failed (the partial plan, marked ``"complete": false``, is written to --out);
 * exit 4: an output file could not be written.
 """
@@ -10,49 +12,15 @@ Errors print a message and exit non-zero, never a traceback:
 from __future__ import annotations
 
 import argparse
-import os
 import sys
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 
-from planner.errors import PlanError, PlannerError, SpecError, SpecProblem
-
-EXIT_USAGE = 2
-EXIT_PLAN = 3
-EXIT_IO = 4
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file and a rename (never a half-written file)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def parse_sets(items: Sequence[str]) -> dict[str, str]:
-    """``["a=1", "b.c=x"]`` -> ``{"a": "1", "b.c": "x"}``.
-
-    Raises:
-        SpecError: an item without ``=``.
-    """
-    out: dict[str, str] = {}
-    problems = []
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            problems.append(SpecProblem("--set", item, "KEY=VALUE"))
-            continue
-        out[key.strip()] = value.strip()
-    if problems:
-        raise SpecError(problems)
-    return out
+from planner import exitcodes
+from planner.atomic import write_text as write_atomic
+from planner.body import REFERENCE_BODY
+from planner.errors import PlanError, PlannerError, SpecError
+from planner.spec import parse_sets
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
@@ -143,7 +111,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         ]
         write_atomic(Path(args.json), json.dumps({"phases": rows}, indent=2, allow_nan=False))
     infeasible = sum(not c.feasible for c in checks)
-    return 1 if infeasible and args.strict else 0
+    return exitcodes.FAILED if infeasible and args.strict else exitcodes.OK
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -174,8 +142,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_preset)
     p = sub.add_parser("check", help="least friction coefficient each phase of a plan needs (point-mass model)")
     p.add_argument("spec", help="step spec file")
-    p.add_argument("--sole-length", type=float, default=0.24, help="m (default: the footplace biped)")
-    p.add_argument("--sole-width", type=float, default=0.10, help="m")
+    p.add_argument(
+        "--sole-length", type=float, default=REFERENCE_BODY.sole_length, help="m (default: models/biped's sole)"
+    )
+    p.add_argument("--sole-width", type=float, default=REFERENCE_BODY.sole_width, help="m")
     p.add_argument("--json", metavar="FILE", help="also write the table as JSON")
     p.add_argument("--strict", action="store_true", help="exit 1 if any phase is infeasible")
     p.set_defaults(func=_cmd_check)
@@ -194,13 +164,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except SpecError as exc:
         print(f"error: invalid spec: {exc}", file=sys.stderr)
-        return EXIT_USAGE
+        return exitcodes.USAGE
     except PlanError as exc:
         print(f"error: planning failed: {exc}", file=sys.stderr)
-        return EXIT_PLAN
+        return exitcodes.PLAN
     except PlannerError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return EXIT_PLAN
+        return exitcodes.PLAN
     except OSError as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return EXIT_IO
+        return exitcodes.IO
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return exitcodes.INTERRUPTED

@@ -21,6 +21,15 @@ Model (stated):
   is approximated from inside by a 16-sided pyramid, which overestimates the least mu by at most 1/cos(pi/16) - 1 = 2 %.
 
 The *margin* of a phase is 1 - mu_required / mu_available (negative: infeasible).
+
+What the point-mass model leaves out (:data:`LEAVES_OUT`, printed with every report): the swing
+leg's momentum (the stance foot also stops and starts the swing leg, a shear the point mass never
+asks for), the touchdown impact (a landing sole skids for a few milliseconds on its first load),
+and the whole-body controller's friction safety factor (its QP commands at most
+``friction_safety`` x mu, 0.7 by default, so a phase needing more than 0.7 mu is outside what the
+controller will ask for even where physics would allow it). A feasible phase is therefore a
+necessary condition, not a sufficient one: ``python -m experiments.report`` puts MuJoCo's measured
+demand per phase next to this prediction, and the ratio is the margin to apply.
 """
 
 from __future__ import annotations
@@ -32,13 +41,14 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import nnls
 
+from planner.body import REFERENCE_BODY
 from planner.plan import Foothold, Plan
 from planner.rotations import matrix_from_quat
 
 FloatArray = NDArray[np.float64]
 
-SOLE_LENGTH = 0.24  # m, the footplace biped's sole (models/biped)
-SOLE_WIDTH = 0.10  # m
+SOLE_LENGTH = REFERENCE_BODY.sole_length  # m, default sole (models/biped's; pass the robot's)
+SOLE_WIDTH = REFERENCE_BODY.sole_width  # m
 CONE_FACETS = 16  # sides of the inner pyramid approximating each friction cone
 MU_MAX = 10.0  # largest coefficient searched; above it a phase is reported as needing > MU_MAX
 MU_TOLERANCE = 1e-3  # bisection tolerance on mu
@@ -47,6 +57,12 @@ _PULL = "pull"
 _BRACKET = 1.03  # first bracket around the previous sample's answer (demand varies smoothly)
 _FIRST_GUESS = 0.5
 _FEASIBLE_RESIDUAL = 1e-9  # relative residual of the non-negative least-squares feasibility test
+LEAVES_OUT = (
+    "the point-mass model leaves out the swing leg's momentum, the touchdown impact and the "
+    "whole-body QP's friction safety factor (it commands at most 0.7 mu by default): a feasible "
+    "phase is necessary, not sufficient; python -m experiments.report measures the demand per phase "
+    "in MuJoCo next to this prediction (the ratio is the margin to apply)"
+)
 
 
 @dataclass(frozen=True)
@@ -217,6 +233,7 @@ def format_report(checks: list[PhaseCheck]) -> str:
     lines.append(
         f"{len(checks)} phases, {len(bad)} infeasible; largest demand mu = {max(c.mu_required for c in checks):.3f}"
     )
+    lines.append(f"note: {LEAVES_OUT}")
     return "\n".join(lines)
 
 

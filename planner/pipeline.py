@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.budget import MEMORY_LIMIT, check_plan_size, samples
 from planner.errors import PlanError
 from planner.lateral import LateralSearchResult, search_lateral
 from planner.motion import SingleContactMotion, StepMotion
@@ -97,8 +98,9 @@ def build_surface(spec: GaitSpec, terrain: Terrain) -> CoMSurface:
 class _Planner:
     """One planning run; keeps what succeeded so a failure can return a partial plan."""
 
-    def __init__(self, spec: GaitSpec) -> None:
+    def __init__(self, spec: GaitSpec, memory_limit: float = MEMORY_LIMIT) -> None:
         self.spec = spec
+        self.memory_limit = memory_limit
         self.terrain = terrain_from_spec(spec)
         self.surface = build_surface(spec, self.terrain)
         self.xs = [s.x for s in spec.steps]
@@ -149,6 +151,7 @@ class _Planner:
             x_in = self.x_junction_start if k == 0 else self.switches[k - 1].x
             x_out = self.x_junction_stop if k == len(self.steps) - 1 else self.switches[k].x
             st.motion.check_support(x_in, x_out)
+        check_plan_size(self.t_end, spec.dt, self.memory_limit)
         return self._assemble()
 
     def _next_step(self, k: int) -> None:
@@ -282,7 +285,7 @@ class _Planner:
     def _assemble(self) -> Plan:
         spec = self.spec
         dt = spec.dt
-        n = math.floor(self.t_end / dt + 1e-9) + 1
+        n = samples(self.t_end, dt)
         t = np.arange(n, dtype=np.float64) * dt
         xy = np.full((n, 2), np.nan)
         vxy = np.full((n, 2), np.nan)
@@ -487,17 +490,22 @@ def _frozen_bool(a: NDArray[np.bool_]) -> NDArray[np.bool_]:
     return out
 
 
-def plan(spec: GaitSpec) -> Plan:
+def plan(spec: GaitSpec, *, memory_limit: float = MEMORY_LIMIT) -> Plan:
     """Plan a 3D gait for ``spec``.
 
+    Args:
+        spec: the step spec.
+        memory_limit: bytes the plan may take (:mod:`planner.budget`); checked before sampling.
+
     Raises:
+        planner.budget.PlanTooLarge: the plan would exceed ``memory_limit`` (a ``SpecError``).
         PlanError: (or a subclass) when some step cannot be planned; its ``partial`` attribute
             holds the plan of the steps that succeeded, marked ``complete=False``.
         SurfaceError: the CoM surface cannot carry the pendulum.
     """
     planner: _Planner | None = None
     try:
-        planner = _Planner(spec)
+        planner = _Planner(spec, memory_limit)
         return planner.run()
     except PlanError as exc:
         if planner is not None and planner.steps and exc.partial is None:

@@ -182,6 +182,23 @@ class Plan:
         """Total duration of the trajectory, s (0 for a partial plan)."""
         return float(self.trajectory.t[-1]) if self.trajectory is not None else 0.0
 
+    def start_targets(self) -> tuple[Vec3, Mapping[Side, tuple[Vec3, Quat]]]:
+        """The start stance as a standing pose's targets: the CoM at rest, and per foot the sole
+        pose (position, quat) of the start foothold and of the first step's foothold.
+
+        Raises:
+            ValueError: the plan is partial, or its first two footholds are not both feet.
+        """
+        if not self.complete or self.start is None or len(self.footholds) < 2:  # noqa: PLR2004
+            raise ValueError(f"a partial plan ({self.failure})")
+        first, second = self.footholds[0], self.footholds[1]
+        if first.foot is not self.start.foot or second.foot is not first.foot.other:
+            raise ValueError(
+                f"footholds[0:2] on the feet {[first.foot.value, second.foot.value]}, not the start foot "
+                f"{self.start.foot.value} then the other"
+            )
+        return self.start.com_rest, {f.foot: (f.position, f.quat) for f in (first, second)}
+
     def to_dict(self) -> dict[str, Any]:
         """The plan as plain JSON-compatible data (format ``footplace.plan/1``)."""
         out: dict[str, Any] = {

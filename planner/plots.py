@@ -19,6 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from planner.atomic import atomic_path
 from planner.plan import Plan
 from planner.side import Side
 
@@ -117,12 +118,12 @@ def plot_plan(plan: Plan, out_dir: str | Path) -> list[Path]:
     ax.plot(com[:, 0], com[:, 1], "k-", lw=1, label="CoM")
     for side, foot in tr.feet.items():
         ax.plot(foot.position[~foot.contact, 0], foot.position[~foot.contact, 1], ".", color=_COLORS[side], ms=0.8)
+    length, width = plan.spec.swing.sole_length, plan.spec.swing.sole_width
     for f in plan.footholds:
-        ax.add_patch(
-            plt.Rectangle((f.position[0] - 0.12, f.position[1] - 0.05), 0.24, 0.1, fill=False, color=_COLORS[f.foot])
-        )
+        corner = (f.position[0] - length / 2, f.position[1] - width / 2)
+        ax.add_patch(plt.Rectangle(corner, length, width, fill=False, color=_COLORS[f.foot]))
         ax.plot(f.position[0], f.position[1], "o", color=_COLORS[f.foot], ms=3)
-    ax.set(xlabel="x (m)", ylabel="y (m)", title="top view: footholds (sole outlines), CoM and swing paths")
+    ax.set(xlabel="x (m)", ylabel="y (m)", title="top view: footholds (swing clearance soles), CoM and swing paths")
     ax.set_aspect("equal")
     ax.grid(alpha=0.3)
     paths.append(save_figure(fig, out / "top_view.png"))
@@ -144,8 +145,11 @@ def plot_plan(plan: Plan, out_dir: str | Path) -> list[Path]:
 
 
 def save_figure(fig: plt.Figure, path: Path) -> Path:
-    """Lay out, write and close a figure."""
+    """Lay out, write (atomically, :mod:`planner.atomic`) and close a figure."""
     fig.tight_layout()
-    fig.savefig(path, dpi=_DPI)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=_DPI)
+    finally:
+        plt.close(fig)
     return path

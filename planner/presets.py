@@ -33,6 +33,15 @@ the one at which the biped can take their start stances (0.6 m and 0.55 m apart)
 
 Parameters are overridden with ``KEY=VALUE`` (see :func:`build_preset`); any other key is read
 as a path into the generated spec (``lateral.tolerance=1e-8``, ``steps[3].apex_velocity=0.5``).
+
+**Another robot.** The defaults above are for :data:`REFERENCE_BODY` (``models/biped``: legs 0.97 m
+hip to sole, a 0.24 m x 0.10 m sole). Given another :class:`Body` (plain numbers the experiments
+read from the robot's description; the planner imports no MuJoCo), :func:`build_preset` fits the
+gait to it by dynamic similarity with s = leg length / 0.97 m: the step length, CoM height, step
+width and corner blend scale by s, the apex velocity by sqrt(s) (equal Froude number
+v^2 / (g L), so equal phase portraits in units of leg length and the same joint angles), and the
+swing's sole rectangle is the robot's plus the reference's 0.02 m margin. Terrain quantities
+(slopes, tilts, rises, boards) are the terrain's and do not scale. ``--set`` values win over the fit.
 """
 
 from __future__ import annotations
@@ -44,10 +53,13 @@ from typing import Any
 
 import numpy as np
 
+from planner.body import REFERENCE_BODY, SOLE_MARGIN, Body
 from planner.errors import SpecError, SpecProblem
-from planner.spec import GaitSpec, apply_overrides, parse_value, spec_from_dict
+from planner.spec import SPEC_KEYS, GaitSpec, apply_overrides, parse_value, similar, spec_from_dict
 
 GRAVITY = 9.81  # m/s^2
+MAX_STEPS = 10_000  # n_steps above this is refused at once (a plan's memory is checked again later)
+MAX_SEED = 2**63 - 1  # numpy's SeedSequence takes non-negative integers; a run's seed is at most this
 
 
 @dataclass(frozen=True)
@@ -292,23 +304,66 @@ def preset_names() -> list[str]:
     return list(PRESETS)
 
 
-def build_preset(name: str, seed: int = 0, overrides: Mapping[str, str] | None = None) -> GaitSpec:
-    """Generate preset ``name`` with ``seed`` and ``KEY=VALUE`` overrides.
+_SCALED = ("step_length", "com_height", "step_width", "surface_blend")  # lengths of the gait, scale by s
+
+
+def fit(params: PresetParams, body: Body) -> PresetParams:
+    """``params`` (chosen for :data:`REFERENCE_BODY`) fitted to ``body`` (module docstring)."""
+    if body == REFERENCE_BODY:
+        return params
+    s = body.leg_length / REFERENCE_BODY.leg_length
+    changes: dict[str, float] = {k: getattr(params, k) * s for k in _SCALED}
+    changes["apex_velocity"] = params.apex_velocity * math.sqrt(s)
+    return replace(params, **changes)  # type: ignore[arg-type]
+
+
+def _unknown_key(key: str, text: str, names: Mapping[str, Any]) -> SpecProblem | None:
+    """A problem for a ``--set`` key that is neither a preset parameter nor a spec path, or None."""
+    head = key.split(".", 1)[0].split("[", 1)[0]
+    if key in names or head in SPEC_KEYS:
+        return None
+    close = [n for n in names if similar(key, n)] + [n for n in SPEC_KEYS if similar(head, n)]
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    hint += f"preset parameters: {', '.join(names)}; or a spec path such as steps[3].apex_velocity"
+    return SpecProblem(f"--set {key}", text, "a preset parameter or a spec field path", hint)
+
+
+def check_seed(seed: object) -> SpecProblem | None:
+    """A problem for a seed that is not an integer in [0, ``MAX_SEED``], or None."""
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        return SpecProblem("--seed", seed, f"an integer in [0, {MAX_SEED}]", "seeds of numpy's SeedSequence")
+    return None
+
+
+def build_preset(
+    name: str, seed: int = 0, overrides: Mapping[str, str] | None = None, body: Body | None = None
+) -> GaitSpec:
+    """Generate preset ``name`` with ``seed`` and ``KEY=VALUE`` overrides, fitted to ``body``.
 
     A key naming a :class:`PresetParams` field changes the generator's parameter; any other key
     is a spec path (``steps[3].apex_velocity``) applied to the generated spec before validation.
+    ``body`` (default :data:`REFERENCE_BODY`) fits the preset's defaults to another robot before
+    the overrides apply (module docstring).
 
     Raises:
-        SpecError: unknown preset, bad parameter values, or an invalid resulting spec.
+        SpecError: unknown preset, bad seed or parameter values, or an invalid resulting spec.
     """
     if name not in PRESETS:
         raise SpecError([SpecProblem("preset", name, "one of " + ", ".join(PRESETS))])
     preset = PRESETS[name]
     problems: list[SpecProblem] = []
-    params = preset.defaults
+    seed_problem = check_seed(seed)
+    if seed_problem is not None:
+        problems.append(seed_problem)
+    body = REFERENCE_BODY if body is None else body
+    params = fit(preset.defaults, body)
     spec_overrides: dict[str, str] = {}
     names = {f.name: f for f in fields(PresetParams)}
     for key, text in (overrides or {}).items():
+        unknown = _unknown_key(key, text, names)
+        if unknown is not None:
+            problems.append(unknown)
+            continue
         if key in names:
             value = parse_value(text)
             want = int if names[key].type in ("int", int) else float
@@ -321,14 +376,20 @@ def build_preset(name: str, seed: int = 0, overrides: Mapping[str, str] | None =
             params = replace(params, **{key: want(value)})  # type: ignore[arg-type]
         else:
             spec_overrides[key] = text
-    if params.n_steps < 2:  # noqa: PLR2004
-        problems.append(SpecProblem("--set n_steps", params.n_steps, "an integer >= 2"))
+    if not 2 <= params.n_steps <= MAX_STEPS:  # noqa: PLR2004
+        problems.append(SpecProblem("--set n_steps", params.n_steps, f"an integer in [2, {MAX_STEPS}]"))
     for key in ("step_length", "apex_velocity", "com_height"):
         if getattr(params, key) <= 0:
             problems.append(SpecProblem(f"--set {key}", getattr(params, key), "a number > 0"))
     if problems:
         raise SpecError(problems, f"preset {name}")
     raw = preset.build(params, np.random.default_rng(seed))
+    if body != REFERENCE_BODY:
+        raw["swing"] = {
+            **raw.get("swing", {}),
+            "sole_length": body.sole_length + SOLE_MARGIN,
+            "sole_width": body.sole_width + SOLE_MARGIN,
+        }
     raw = apply_overrides(raw, spec_overrides, problems.append)
     if problems:
         raise SpecError(problems, f"preset {name}")

@@ -71,7 +71,7 @@ import json
 import math
 import re
 import tomllib
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -87,7 +87,9 @@ MAX_BLEND = 2.0  # m
 MAX_APEX_VELOCITY = 10.0  # m/s
 MAX_TILT_DEG = 60.0  # deg, foothold roll and pitch
 MAX_DT = 0.1  # s
+MIN_DT = 1e-5  # s: 100 kHz, a hundred times the controllers' 1 kHz; finer sampling only costs memory
 MIN_STEPS = 2
+MAX_STEPS = 10_000  # [[steps]] entries (a plan's memory is estimated again before it is sampled)
 MAX_ITERATIONS_CAP = 1000
 MAX_FRICTION = 10.0
 DEFAULT_TERRAIN_WIDTH = 2.0  # m
@@ -272,18 +274,24 @@ class _Reader:
             return {}
         return value
 
-    def array_of_tables(self, raw: Mapping[str, Any], key: str, path: str) -> list[Mapping[str, Any]]:
+    def array_of_tables(self, raw: Mapping[str, Any], key: str, path: str) -> list[Mapping[str, Any]] | None:
+        """The entries of ``[[key]]``; ``None`` (after naming the bad entries) when it is not an
+        array of tables.
+        """
         value = raw.get(key, [])
-        if not isinstance(value, list) or not all(isinstance(v, Mapping) for v in value):
+        if not isinstance(value, list):
             self.problem(path, value, "an array of tables", f"write [[{key}]] entries")
-            return []
-        return value
+            return None
+        bad = [i for i, v in enumerate(value) if not isinstance(v, Mapping)]
+        for i in bad:
+            self.problem(f"{path}[{i}]", value[i], "a table", f"write a [[{key}]] entry (set a field: {path}[{i}].x)")
+        return None if bad else value
 
     def keys(self, raw: Mapping[str, Any], allowed: tuple[str, ...], path: str) -> None:
         prefix = f"{path}." if path else ""
         for key in raw:
             if key not in allowed:
-                close = [a for a in allowed if _similar(key, a)]
+                close = [a for a in allowed if similar(key, a)]
                 hint = f"did you mean {close[0]!r}?" if close else "valid keys: " + ", ".join(allowed)
                 self.problem(f"{prefix}{key}", raw[key], "no such key", hint)
 
@@ -373,7 +381,7 @@ def _in_range(lo: float, hi: float, lo_open: bool, hi_open: bool, unit: str) -> 
     return f" in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}{u}"
 
 
-def _similar(a: str, b: str) -> bool:
+def similar(a: str, b: str) -> bool:
     """Cheap typo detector: same letters give or take one edit, or one is a prefix of the other."""
     if a == b:
         return True
@@ -388,7 +396,7 @@ def _similar(a: str, b: str) -> bool:
     return a[i + 1 :] == b[i + 1 :] or a[i:] == b[i + 1 :] or a[i + 1 :] == b[i:]
 
 
-_TOP_KEYS = (
+SPEC_KEYS = (
     "name",
     "gravity",
     "com_height",
@@ -425,13 +433,13 @@ def spec_from_dict(raw: Mapping[str, Any], source: str = "") -> GaitSpec:
     if not raw:
         raise SpecError([SpecProblem("<root>", raw, "a non-empty spec", "the spec is empty")], source)
     r = _Reader()
-    r.keys(raw, _TOP_KEYS, "")
+    r.keys(raw, SPEC_KEYS, "")
     name = r.string(raw, "name", "", default="unnamed")
     gravity = r.number(raw, "gravity", "", 9.81, lo=0.0, hi=MAX_GRAVITY, lo_open=True, unit="m/s^2")
     com_height = r.number(raw, "com_height", "", 0.9, lo=0.0, hi=MAX_COM_HEIGHT, lo_open=True, unit="m")
     blend = r.number(raw, "surface_blend", "", 0.1, lo=0.0, hi=MAX_BLEND, unit="m")
     ds = r.number(raw, "double_support_fraction", "", 0.25, lo=0.0, hi=1.0, hi_open=True)
-    dt = r.number(raw, "dt", "", 0.001, lo=0.0, hi=MAX_DT, lo_open=True, unit="s")
+    dt = r.number(raw, "dt", "", 0.001, lo=MIN_DT, hi=MAX_DT, unit="s")
     friction = r.number(raw, "friction", "", 1.0, lo=0.0, hi=MAX_FRICTION, lo_open=True)
     width = r.number(raw, "terrain_width", "", DEFAULT_TERRAIN_WIDTH, lo=0.0, lo_open=True, unit="m")
     ground = r.number(raw, "ground_height", "", 0.0, unit="m")
@@ -537,7 +545,7 @@ def _read_stance(r: _Reader, raw: Mapping[str, Any], key: str) -> StanceSpec:
 
 def _read_surface(r: _Reader, raw: Mapping[str, Any]) -> tuple[SurfaceVertex, ...]:
     out: list[SurfaceVertex] = []
-    entries = r.array_of_tables(raw, "surface", "surface")
+    entries = r.array_of_tables(raw, "surface", "surface") or []
     for i, t in enumerate(entries):
         path = f"surface[{i}]"
         r.keys(t, ("x", "z"), path)
@@ -559,7 +567,7 @@ def _read_surface(r: _Reader, raw: Mapping[str, Any]) -> tuple[SurfaceVertex, ..
 
 def _read_terrain(r: _Reader, raw: Mapping[str, Any]) -> tuple[BoardSpec, ...]:
     out: list[BoardSpec] = []
-    for i, t in enumerate(r.array_of_tables(raw, "terrain", "terrain")):
+    for i, t in enumerate(r.array_of_tables(raw, "terrain", "terrain") or []):
         path = f"terrain[{i}]"
         r.keys(t, ("centre", "size", "roll_deg", "pitch_deg"), path)
         centre = r.vector(t, "centre", path, 3)
@@ -577,8 +585,10 @@ def _read_terrain(r: _Reader, raw: Mapping[str, Any]) -> tuple[BoardSpec, ...]:
 
 def _read_steps(r: _Reader, raw: Mapping[str, Any], explicit_terrain: bool) -> tuple[StepSpec, ...]:
     entries = r.array_of_tables(raw, "steps", "steps")
-    if len(entries) < MIN_STEPS:
-        r.problem("steps", f"{len(entries)} step(s)", f"at least {MIN_STEPS} [[steps]] entries")
+    if entries is None:
+        return ()
+    if not MIN_STEPS <= len(entries) <= MAX_STEPS:
+        r.problem("steps", f"{len(entries)} step(s)", f"{MIN_STEPS} to {MAX_STEPS} [[steps]] entries")
     out: list[StepSpec] = []
     prev_x: float | None = None
     prev_side: Side | None = None
@@ -698,7 +708,22 @@ def load_spec(path: str | Path) -> GaitSpec:
     p = Path(path)
     if not p.is_file():
         raise SpecError([SpecProblem("<file>", str(p.resolve()), "an existing spec file", "check the path")])
-    text = p.read_text(encoding="utf-8")
+    try:
+        text = p.read_bytes().decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise SpecError(
+            [
+                SpecProblem(
+                    "<file>",
+                    f"byte {exc.object[exc.start]:#04x} at offset {exc.start}",
+                    "UTF-8 text",
+                    "save the spec as UTF-8 (TOML and JSON are UTF-8)",
+                )
+            ],
+            str(p),
+        ) from None
+    except OSError as exc:
+        raise SpecError([SpecProblem("<file>", str(p.resolve()), "a readable spec file", str(exc))]) from None
     return parse_spec_text(text, json_format=p.suffix.lower() in FORMAT_JSON_SUFFIXES, source=str(p))
 
 
@@ -836,8 +861,8 @@ def apply_overrides(
                 SpecProblem(key, text, "a spec path of dotted keys and [k] indices", "e.g. steps[3].apex_velocity")
             )
             continue
-        if tokens[0] not in _TOP_KEYS:
-            on_problem(SpecProblem(key, text, "a spec field path", "valid top-level keys: " + ", ".join(_TOP_KEYS)))
+        if tokens[0] not in SPEC_KEYS:
+            on_problem(SpecProblem(key, text, "a spec field path", "valid top-level keys: " + ", ".join(SPEC_KEYS)))
             continue
         value = parse_value(text)
         node: Any = out
@@ -857,12 +882,45 @@ def apply_overrides(
                 on_problem(SpecProblem(key, text, f"a table at {where}", "a path into a table"))
                 break
             if i == len(tokens) - 1:
+                old = node[token] if isinstance(token, int) or token in node else None
+                if isinstance(old, dict | list) and not isinstance(value, type(old)):
+                    kind = "table" if isinstance(old, dict) else "list"
+                    on_problem(
+                        SpecProblem(
+                            key,
+                            text,
+                            f"a {kind} ({key} is a {kind} in the spec)",
+                            f"set one of its fields instead, e.g. {key}.{next(iter(old), 'x')}=..."
+                            if isinstance(old, dict)
+                            else f"set one entry, e.g. {key}[0]=...",
+                        )
+                    )
+                    break
                 node[token] = value
                 break
             if isinstance(token, int):
                 node, where = node[token], f"{where}[{token}]"
             else:
                 node, where = node.setdefault(token, {}), (f"{where}.{token}" if where else token)
+    return out
+
+
+def parse_sets(items: Sequence[str]) -> dict[str, str]:
+    """``["a=1", "b.c=x"]`` -> ``{"a": "1", "b.c": "x"}``.
+
+    Raises:
+        SpecError: an item without ``=``.
+    """
+    out: dict[str, str] = {}
+    problems = []
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            problems.append(SpecProblem("--set", item, "KEY=VALUE"))
+            continue
+        out[key.strip()] = value.strip()
+    if problems:
+        raise SpecError(problems)
     return out
 
 
@@ -887,6 +945,7 @@ __all__ = [
     "SwingSpec",
     "apply_overrides",
     "load_spec",
+    "parse_sets",
     "parse_spec_text",
     "parse_value",
     "spec_from_dict",

@@ -1,5 +1,6 @@
 """footplace simulation layer: heightfield terrain, scene composition, a guarded simulator,
-per-step measurement and offscreen rendering on MuJoCo.
+per-step measurement and offscreen rendering on MuJoCo. The robot's facts (ids, sole, stance
+solver) come from :mod:`models`.
 
 Importing :mod:`sim` sets ``MUJOCO_GL=egl`` when there is no display and ``MUJOCO_GL`` is unset,
 because MuJoCo picks its OpenGL backend once, when ``mujoco`` is first imported. Import ``sim``
@@ -18,10 +19,6 @@ if not os.environ.get("MUJOCO_GL") and not os.environ.get("DISPLAY") and not os.
 
 from sim.errors import (
     ControlError,
-    InvalidTarget,
-    NameNotFound,
-    PoseError,
-    PoseUnreachable,
     RenderError,
     RiserTooClose,
     SceneError,
@@ -30,9 +27,7 @@ from sim.errors import (
     TerrainError,
 )
 from sim.hold import JointHold, static_torques
-from sim.ids import FootIds, SceneIds
 from sim.measure import Contacts, FootMeasurement, Measurement, Meter, MeterConfig
-from sim.pose import FrameError, PoseConfig, PoseResult, solve_pose
 from sim.render import Recorder, RenderConfig, SceneRenderer, VideoWriter
 from sim.scene import Scene, add_terrain, build_scene
 from sim.simulator import Simulator
@@ -42,28 +37,19 @@ __all__ = [
     "DEFAULT_CELL",
     "Contacts",
     "ControlError",
-    "FootIds",
     "FootMeasurement",
-    "FrameError",
     "HeightNoise",
     "Heightfield",
-    "InvalidTarget",
     "JointHold",
     "Measurement",
     "Meter",
     "MeterConfig",
-    "NameNotFound",
-    "PoseConfig",
-    "PoseError",
-    "PoseResult",
-    "PoseUnreachable",
     "Recorder",
     "RenderConfig",
     "RenderError",
     "RiserTooClose",
     "Scene",
     "SceneError",
-    "SceneIds",
     "SceneRenderer",
     "SimError",
     "SimulationDiverged",
@@ -75,6 +61,5 @@ __all__ = [
     "check_footholds",
     "plan_bounds",
     "rasterize",
-    "solve_pose",
     "static_torques",
 ]

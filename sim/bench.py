@@ -15,17 +15,16 @@ import mujoco
 import numpy as np
 
 import planner
+from models.robot import DEFAULT_ROBOT, describe_robot, robot_scene
 from planner.presets import build_preset, preset_names
 from sim.hold import JointHold
-from sim.ids import scene_ids
 from sim.measure import Meter
 from sim.probe import drop_sole
-from sim.scene import DEFAULT_ROBOT, Scene, build_scene
+from sim.scene import Scene, build_scene
 from sim.simulator import Simulator
 from sim.terrain import rasterize
 
 BENCH_DURATION = 2.0  # [s] simulated per bench scene
-STAND_KEY = "stand"
 CELLS = (0.01, 0.02, 0.025, 0.05, 0.1)  # [m] cell sizes of the drop study
 DROP_MARGIN = 1.0  # [m] of terrain around the foothold in the drop study
 CREEP_DURATION = 2.0  # [s] simulated per creep run
@@ -78,14 +77,13 @@ def bench_plane(duration: float = BENCH_DURATION) -> StepBench:
     """The biped on the plane of ``scene.xml`` at its ``stand`` keyframe, PD hold around it with the
     keyframe's gravity-hold ctrl as feed-forward.
     """
-    model = mujoco.MjModel.from_xml_path(str(DEFAULT_ROBOT))
+    model = mujoco.MjModel.from_xml_path(str(robot_scene(DEFAULT_ROBOT)))
     data = mujoco.MjData(model)
-    key = model.key(STAND_KEY).id
-    mujoco.mj_resetDataKeyframe(model, data, key)
+    robot = describe_robot(model)
+    mujoco.mj_resetDataKeyframe(model, data, robot.stand_key)
     mujoco.mj_forward(model, data)
-    ids = scene_ids(model, terrain=False)
-    a = ids.actuators
-    hold = JointHold(np.array(data.qpos[a.qpos]), np.array(model.key_ctrl[key]), a.qpos, a.dof, a.ctrl_range)
+    a = robot.actuators
+    hold = JointHold(np.array(data.qpos[a.qpos]), np.array(robot.stand_ctrl), a.qpos, a.dof, a.ctrl_range)
     state = np.zeros(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_INTEGRATION))
     mujoco.mj_getState(model, data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
     n = round(duration / model.opt.timestep)
@@ -104,15 +102,17 @@ def bench_plane(duration: float = BENCH_DURATION) -> StepBench:
     return StepBench("plane (scene.xml, stand)", n, step, loop, model.opt.timestep, contacts / n, guarded=False)
 
 
-def standing_scene(preset: str) -> Scene:
-    """A scene of ``preset`` with its default parameters (every preset's start stance is standable)."""
+def standing_scene(preset: str, heightfield: bool = False) -> Scene:
+    """A scene of ``preset`` with its default parameters (every preset's start stance is standable),
+    on exact solids or on its heightfield.
+    """
     plan = planner.plan(build_preset(preset))
-    return build_scene(plan)
+    return build_scene(plan, heightfield=heightfield)
 
 
 def bench_scene(scene: Scene, name: str, duration: float = BENCH_DURATION) -> StepBench:
     """A scene at its start stance under the static PD hold, stepped through :class:`Simulator`."""
-    hold = JointHold.at_current_pose(scene.model, scene.data, scene.ids)
+    hold = JointHold.at_current_pose(scene.model, scene.data, scene.robot)
     sim = Simulator(scene)
     n = round(duration / scene.model.opt.timestep)
     ctrls, contacts = [], 0
@@ -132,7 +132,7 @@ def bench_measure(scene: Scene, samples: int = 2000) -> tuple[float, float]:
     """Median and 99th percentile wall time of one ``Meter.sample``, in [s], while the scene is
     stepped under the hold (each sample after a step, so caches are as in a control loop).
     """
-    hold = JointHold.at_current_pose(scene.model, scene.data, scene.ids)
+    hold = JointHold.at_current_pose(scene.model, scene.data, scene.robot)
     sim = Simulator(scene)
     meter = Meter.for_scene(scene)
     times = []
@@ -149,13 +149,15 @@ def run_bench(duration: float = BENCH_DURATION) -> Iterator[str]:
     """The lines ``python -m sim bench`` prints."""
     yield bench_plane(duration).line()
     for preset in ("flat", "inclined"):
-        scene = standing_scene(preset)
-        yield bench_scene(scene, f"{preset} preset (hfield {scene.heightfield.cell:g} m)", duration).line()
-        median, p99 = bench_measure(scene)
-        yield (
-            f"{'  Meter.sample on ' + preset:34s} {median * 1e6:.1f} us median, {p99 * 1e6:.1f} us p99 "
-            f"({scene.data.ncon} contacts)"
-        )
+        for heightfield in (False, True):
+            scene = standing_scene(preset, heightfield)
+            kind = f"hfield {scene.heightfield.cell:g} m" if scene.heightfield is not None else "solids"
+            yield bench_scene(scene, f"{preset} preset ({kind})", duration).line()
+            median, p99 = bench_measure(scene)
+            yield (
+                f"{'  Meter.sample on ' + preset + ' ' + kind.split(maxsplit=1)[0]:34s} {median * 1e6:.1f} us median, "
+                f"{p99 * 1e6:.1f} us p99 ({scene.data.ncon} contacts)"
+            )
 
 
 def run_cells(cells: Iterable[float] = CELLS) -> Iterator[str]:
@@ -187,7 +189,7 @@ def run_creep(duration: float = CREEP_DURATION) -> Iterator[str]:
         hf = rasterize(plan.terrain, margin=DROP_MARGIN, bounds=bounds)
         probe = drop_sole(hf, plan.terrain, plan.terrain.friction, f.position, f.quat).creep_speed
         scene = standing_scene(name)
-        hold = JointHold.at_current_pose(scene.model, scene.data, scene.ids)
+        hold = JointHold.at_current_pose(scene.model, scene.data, scene.robot)
         sim = Simulator(scene)
         meter = Meter.for_scene(scene)
         settle = round(CREEP_SETTLE / scene.model.opt.timestep)

@@ -1,19 +1,26 @@
 """Typed exceptions of the simulation layer: one root, ``SimError``, and specific subclasses.
 
 Every message names what went wrong and where (a step, a foot, an element name, a time), the
-offending value, the expected range and a hint on how to fix it.
+offending value, the expected range and a hint on how to fix it. A robot that breaks the naming
+contract, or a stance it cannot take, raises :class:`models.RobotError` (the robot's package).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from typing import Any
 
+from models.errors import describe
 
-def describe(what: str, value: Any, expected: str, hint: str = "") -> str:
-    """The standard message: ``<what>: got <value>, expected <expected> (<hint>)``."""
-    text = f"{what}: got {value}, expected {expected}"
-    return f"{text} ({hint})" if hint else text
+__all__ = [
+    "ControlError",
+    "RenderError",
+    "RiserTooClose",
+    "SceneError",
+    "SimError",
+    "SimulationDiverged",
+    "TerrainError",
+    "describe",
+]
 
 
 class SimError(Exception):
@@ -41,44 +48,6 @@ class RiserTooClose(TerrainError):
         self.foothold = foothold
         self.distance = distance
         self.required = required
-
-
-class NameNotFound(SimError, KeyError):
-    """A named model element does not exist; the message lists the valid names."""
-
-    def __init__(self, kind: str, name: str, valid: Iterable[str], hint: str = ""):
-        names = sorted(valid)
-        super().__init__(describe(f"{kind} name", repr(name), f"one of {names}", hint))
-        self.kind = kind
-        self.name = name
-        self.valid = tuple(names)
-
-    def __str__(self) -> str:  # KeyError would quote the message
-        return str(self.args[0])
-
-
-class PoseError(SimError):
-    """The whole-body pose solve was given a bad target or could not reach it."""
-
-
-class InvalidTarget(PoseError):
-    """A pose target is non-finite or malformed."""
-
-
-class PoseUnreachable(PoseError):
-    """The IK did not reach its targets within tolerance.
-
-    Attributes:
-        qpos: the best configuration found.
-        com_error: its CoM error, in [m].
-        foot_errors: per foot ``(position error [m], orientation error [rad])``.
-    """
-
-    def __init__(self, message: str, *, qpos: Any, com_error: float, foot_errors: Any):
-        super().__init__(message)
-        self.qpos = qpos
-        self.com_error = com_error
-        self.foot_errors = foot_errors
 
 
 class SceneError(SimError):

@@ -22,16 +22,16 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from sim.ids import SceneIds
+from models.contract import FREE_DOFS
+from models.robot import RobotDescription
 
 FloatArray = NDArray[np.float64]
 
 DEFAULT_KP = 1000.0  # [N m/rad] the biped README's PD hold
 DEFAULT_KD = 30.0  # [N m s/rad]
-FREE_DOFS = 6
 
 
-def static_torques(model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) -> FloatArray:
+def static_torques(model: mujoco.MjModel, data: mujoco.MjData, robot: RobotDescription) -> FloatArray:
     """Actuator torques (nu,) that hold the pose in ``data.qpos`` statically on both soles, in [N m].
 
     ``data`` is not modified (a scratch copy is used).
@@ -41,14 +41,14 @@ def static_torques(model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds) ->
     mujoco.mj_forward(model, scratch)
     bias = scratch.qfrc_bias.copy()
     jacobians = []
-    for foot in ids.feet.values():
+    for foot in robot.feet.values():
         jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
         mujoco.mj_jacSite(model, scratch, jp, jr, foot.site)
         jacobians.append(np.vstack([jp, jr]))
     jt = np.hstack([j.T for j in jacobians])  # (nv, 12)
     wrenches, *_ = np.linalg.lstsq(jt[:FREE_DOFS], bias[:FREE_DOFS], rcond=None)
     generalized = bias - jt @ wrenches
-    return np.asarray(generalized[ids.actuators.dof], dtype=float)
+    return np.asarray(generalized[robot.actuators.dof], dtype=float)
 
 
 @dataclass(frozen=True)
@@ -74,13 +74,18 @@ class JointHold:
 
     @classmethod
     def at_current_pose(
-        cls, model: mujoco.MjModel, data: mujoco.MjData, ids: SceneIds, kp: float = DEFAULT_KP, kd: float = DEFAULT_KD
+        cls,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        robot: RobotDescription,
+        kp: float = DEFAULT_KP,
+        kd: float = DEFAULT_KD,
     ) -> JointHold:
         """Hold the pose in ``data`` with its static torques as feed-forward."""
-        a = ids.actuators
+        a = robot.actuators
         return cls(
             q_ref=np.array(data.qpos[a.qpos]),
-            tau_ff=static_torques(model, data, ids),
+            tau_ff=static_torques(model, data, robot),
             qpos_adr=a.qpos,
             dof_adr=a.dof,
             ctrl_range=a.ctrl_range,

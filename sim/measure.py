@@ -56,9 +56,9 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from models.robot import FootDescription
 from planner.side import Side
 from sim.errors import SimError, describe
-from sim.ids import FootIds
 
 if TYPE_CHECKING:
     from sim.scene import Scene
@@ -214,7 +214,7 @@ class Meter:
     def __init__(
         self,
         model: mujoco.MjModel,
-        feet: Mapping[Side, FootIds],
+        feet: Mapping[Side, FootDescription],
         root_body: int,
         config: MeterConfig | None = None,
     ):
@@ -241,7 +241,7 @@ class Meter:
     @classmethod
     def for_scene(cls, scene: Scene, config: MeterConfig | None = None) -> Meter:
         """A meter on both feet of a scene."""
-        return cls(scene.model, scene.ids.feet, scene.ids.root_body, config)
+        return cls(scene.model, scene.robot.feet, scene.robot.root_body, config)
 
     def reset(self) -> None:
         """Forget the slip integrals, event timers and counters."""

@@ -1,10 +1,10 @@
 """A free rigid sole dropped on a heightfield: the measurement behind the default cell size and
 the slip threshold.
 
-The probe copies the biped's sole: four spheres (radius and contact parameters read from the
-biped's ``left_sole_front_left``) at the corners of the same rectangle, a ``left_sole`` site at the
-sole centre on the contact plane, and the names of the biped's left foot, so that
-:func:`sim.ids.foot_ids` and :class:`sim.measure.Meter` work on it unchanged. Options (timestep,
+The probe copies a robot's left sole (:class:`models.SoleGeometry`): four spheres (radius and
+contact parameters of the robot's ``left_sole_front_left``) at the corners of the same rectangle, a
+``left_sole`` site at the sole centre on the contact plane, and the names of the robot's left foot,
+so that :func:`models.describe_foot` and :class:`sim.measure.Meter` work on it unchanged. Options (timestep,
 integrator, cone, impratio) are the biped's.
 """
 
@@ -20,10 +20,11 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
+from models import contract
+from models.robot import DEFAULT_ROBOT, describe_foot, describe_robot, load_spec
 from planner.side import Side
 from sim.errors import SceneError, describe
-from sim.ids import SOLE_CORNERS, foot_ids, sole_geom_name
-from sim.scene import DEFAULT_ROBOT, add_terrain
+from sim.scene import add_terrain
 from sim.terrain import Heightfield
 
 if TYPE_CHECKING:
@@ -57,15 +58,14 @@ class DropResult:
 
 
 def probe_spec(robot: str | os.PathLike[str] = DEFAULT_ROBOT, mass: float = PROBE_MASS) -> mujoco.MjSpec:
-    """A spec with the free sole as body 1 (no terrain yet) and the robot's options."""
-    robot_spec = mujoco.MjSpec.from_file(str(robot))
-    robot_model = robot_spec.compile()
-    robot_data = mujoco.MjData(robot_model)
-    mujoco.mj_kinematics(robot_model, robot_data)
-    site = robot_data.site(f"{Side.LEFT.value}_sole")
-    ref = robot_spec.geom(sole_geom_name(Side.LEFT, SOLE_CORNERS[0]))
-    if ref is None:
-        raise SceneError(describe("robot sole geom", sole_geom_name(Side.LEFT, SOLE_CORNERS[0]), "present"))
+    """A spec with the robot's left sole free as body 1 (no terrain yet) and the robot's options."""
+    robot_spec = load_spec(robot)
+    try:
+        robot_model = robot_spec.compile()
+    except ValueError as e:
+        raise SceneError(describe("robot MJCF", str(robot), "a model that compiles", str(e))) from e
+    sole = describe_robot(robot_model).feet[Side.LEFT].sole
+    ref = robot_spec.geom(contract.corner_geom(Side.LEFT, contract.CORNERS[0]))
 
     spec = mujoco.MjSpec()
     spec.compiler.degree = False
@@ -73,24 +73,20 @@ def probe_spec(robot: str | os.PathLike[str] = DEFAULT_ROBOT, mass: float = PROB
         setattr(spec.option, name, getattr(robot_model.opt, name))
     body = spec.worldbody.add_body(name=f"{Side.LEFT.value}_foot")
     body.add_freejoint(name="probe")
-    length, width = 0.0, 0.0
-    for corner in SOLE_CORNERS:
-        g = robot_data.geom(sole_geom_name(Side.LEFT, corner))
-        local = site.xmat.reshape(3, 3).T @ (g.xpos - site.xpos)
-        length, width = max(length, abs(local[0])), max(width, abs(local[1]))
+    for corner, point in zip(contract.CORNERS, sole.corners, strict=True):
         body.add_geom(
-            name=sole_geom_name(Side.LEFT, corner),
+            name=contract.corner_geom(Side.LEFT, corner),
             type=mujoco.mjtGeom.mjGEOM_SPHERE,
-            size=[ref.size[0], 0, 0],
-            pos=local.tolist(),
+            size=[sole.sphere_radius, 0, 0],
+            pos=[float(point[0]), float(point[1]), sole.sphere_radius],
             solref=list(ref.solref),
             solimp=list(ref.solimp),
             friction=list(ref.friction),
             condim=ref.condim,
             mass=0.0,
         )
-    body.add_site(name=f"{Side.LEFT.value}_sole")
-    sx, sy, sz = 2 * length, 2 * width, PROBE_THICKNESS
+    body.add_site(name=contract.sole_site(Side.LEFT))
+    sx, sy, sz = sole.length, sole.width, PROBE_THICKNESS
     body.mass = mass
     body.ipos = [0.0, 0.0, sz / 2]
     body.inertia = [mass * (sy**2 + sz**2) / 12, mass * (sx**2 + sz**2) / 12, mass * (sx**2 + sy**2) / 12]
@@ -120,7 +116,7 @@ def drop_sole(
         quat: sole orientation (w, x, y, z).
         drop: initial gap, in [m].
         duration: simulated time, in [s].
-        robot: the robot file whose sole is copied.
+        robot: the robot (folder or MJCF file) whose left sole is copied.
 
     Returns:
         The settle error, tilt, contact count and creep.
@@ -129,7 +125,7 @@ def drop_sole(
     add_terrain(spec, heightfield, friction)
     model = spec.compile()
     data = mujoco.MjData(model)
-    foot = foot_ids(model, Side.LEFT)
+    foot = describe_foot(model, Side.LEFT)
     q = np.asarray(quat, dtype=float)
     rot = np.zeros(9)
     mujoco.mju_quat2Mat(rot, q / np.linalg.norm(q))

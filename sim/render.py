@@ -4,7 +4,7 @@ Headless by default: ``import sim`` sets ``MUJOCO_GL=egl`` when there is no disp
 its OpenGL backend when ``mujoco`` is first imported, so this only works if ``sim`` comes first).
 
 - :class:`SceneRenderer` renders RGB frames from a camera that tracks the robot's pelvis, with the
-  planned footholds (thin boxes the size of the sole, coloured per foot) and the planned CoM path
+  planned footholds (thin boxes the size of the robot's sole, coloured per foot) and the planned CoM path
   (a polyline of capsules) added to MuJoCo's scene as extra geoms. Shadows and reflections are off
   by default (about 3x faster on a software renderer).
 - :class:`VideoWriter` writes mp4 (H.264 through imageio-ffmpeg) to ``<name>.partial.mp4`` and
@@ -34,7 +34,7 @@ from planner.side import Side
 from sim.errors import RenderError, describe
 from sim.scene import Scene
 
-FOOTHOLD_HALF_SIZE = (0.12, 0.05, 0.002)  # [m] the sole's half length and width, a thin box
+FOOTHOLD_THICKNESS = 0.004  # [m] of the foothold markers (the sole's rectangle, a thin box)
 COM_PATH_RADIUS = 0.01  # [m]
 COM_PATH_POINTS = 200  # the CoM path is drawn as this many segments at most
 FOOT_RGBA: dict[Side, tuple[float, float, float, float]] = {
@@ -119,7 +119,7 @@ class SceneRenderer:
         flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = cfg.reflections
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-        self.camera.trackbodyid = scene.ids.root_body
+        self.camera.trackbodyid = scene.robot.root_body
         self.camera.distance = cfg.distance
         self.camera.azimuth = math.degrees(cfg.azimuth)  # MuJoCo's camera angles are in degrees
         self.camera.elevation = math.degrees(cfg.elevation)
@@ -145,13 +145,15 @@ class SceneRenderer:
         Uses the classic renderer's GL context and MjrContext, which mujoco 4.0.1 keeps in private
         attributes (``_gl_context``, ``_mjr_context``).
         """
+        if self.scene.hfield < 0:
+            raise RenderError(describe("scene heightfield", "none (exact terrain solids)", "a heightfield scene"))
         context = getattr(self._renderer, "_gl_context", None)
         mjr = getattr(self._renderer, "_mjr_context", None)
         if mjr is None:
             raise RenderError(describe("renderer MjrContext", None, "mujoco.Renderer._mjr_context", "mujoco changed"))
         if context is not None:
             context.make_current()
-        mujoco.mjr_uploadHField(self.scene.model, mjr, self.scene.ids.hfield)
+        mujoco.mjr_uploadHField(self.scene.model, mjr, self.scene.hfield)
 
     def close(self) -> None:
         """Free the GL resources."""
@@ -169,11 +171,13 @@ def _markers(scene: Scene) -> list[tuple[int, NDArray[Any], NDArray[Any], NDArra
     out = []
     mat = np.zeros(9)
     for f in scene.plan.footholds:
+        sole = scene.robot.feet[f.foot].sole
+        half = np.array([sole.length / 2, sole.width / 2, FOOTHOLD_THICKNESS / 2])
         mujoco.mju_quat2Mat(mat, np.asarray(f.quat, dtype=float))
         normal = mat.reshape(3, 3)[:, 2]
-        pos = np.asarray(f.position, dtype=float) + FOOTHOLD_HALF_SIZE[2] * normal
+        pos = np.asarray(f.position, dtype=float) + half[2] * normal
         rgba = np.array(FOOT_RGBA[f.foot], dtype=np.float32)
-        out.append((int(mujoco.mjtGeom.mjGEOM_BOX), np.array(FOOTHOLD_HALF_SIZE), pos, mat.copy(), rgba))
+        out.append((int(mujoco.mjtGeom.mjGEOM_BOX), half, pos, mat.copy(), rgba))
     trajectory = scene.plan.trajectory
     if trajectory is not None and len(trajectory.com) > 1:
         step = max(1, len(trajectory.com) // COM_PATH_POINTS)

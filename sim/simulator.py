@@ -109,7 +109,7 @@ class Simulator:
         self.data.ctrl[:] = c
 
     def _refuse(self, c: FloatArray) -> NoReturn:
-        names = self.scene.ids.actuators.names
+        names = self.scene.robot.actuators.names
         bad = {names[i]: float(c[i]) for i in np.flatnonzero(~np.isfinite(c))}
         raise ControlError(
             describe(

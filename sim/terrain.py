@@ -46,6 +46,7 @@ ramps short (a 0.2 m riser becomes an 83 deg ramp), puts the presets' board edge
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -277,6 +278,127 @@ def _heightfield(
     )
 
 
+SOLID_DEPTH = 0.5  # [m] the solids reach this far below the lowest top
+MAX_SOLIDS = 2000  # board and ground pieces accepted in one terrain
+
+
+@dataclass(frozen=True)
+class Prism:
+    """A convex solid: vertical sides over an axis-aligned rectangle, a planar top.
+
+    Attributes:
+        name: the geom (and mesh) name, ``terrain_board_{k}`` or ``terrain_ground_{k}``.
+        x_min, x_max, y_min, y_max: its footprint, in [m].
+        corners_z: top heights at (x_min, y_min), (x_max, y_min), (x_max, y_max), (x_min, y_max), in [m].
+        bottom: z of its flat bottom, in [m].
+        board: index into ``terrain.boards``, or ``None`` for a piece of ground.
+    """
+
+    name: str
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+    corners_z: tuple[float, float, float, float]
+    bottom: float
+    board: int | None
+
+    def vertices(self) -> list[float]:
+        """The 8 corners, flattened (x, y, z, ...), top then bottom at each footprint corner."""
+        out: list[float] = []
+        xy = ((self.x_min, self.y_min), (self.x_max, self.y_min), (self.x_max, self.y_max), (self.x_min, self.y_max))
+        for (x, y), z in zip(xy, self.corners_z, strict=True):
+            out += [x, y, z, x, y, self.bottom]
+        return out
+
+
+@dataclass(frozen=True)
+class TerrainSolids:
+    """The planner's terrain as exact solids for MuJoCo: one :class:`Prism` per board (its top
+    the board's plane, its sides vertical, so risers are vertical steps) and flat prisms at the
+    ground height over the rest of the extent. Where boards overlap the union of the solids is the
+    highest top, the planner's rule.
+
+    Attributes:
+        prisms: the solids.
+        x_min, x_max, y_min, y_max: the extent covered, in [m].
+    """
+
+    prisms: tuple[Prism, ...]
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+
+    def contains(self, x: float, y: float) -> bool:
+        """Whether (x, y) [m] lies in the covered extent."""
+        return self.x_min <= x <= self.x_max and self.y_min <= y <= self.y_max
+
+
+def solids(
+    terrain: Terrain,
+    margin: float = DEFAULT_MARGIN,
+    *,
+    bounds: tuple[float, float, float, float] | None = None,
+    depth: float = SOLID_DEPTH,
+) -> TerrainSolids:
+    """The exact solids of ``terrain`` over ``bounds`` (default ``terrain.bounds()``) plus ``margin``.
+
+    The ground is cut along every board edge into rectangles, and a rectangle no board covers
+    becomes a ground prism; boards are clipped to the extent.
+
+    Raises:
+        TerrainError: bad bounds, margin or depth, or more than ``MAX_SOLIDS`` pieces.
+    """
+    _check_length("margin", margin, 0.0)
+    _check_length("depth", depth, MIN_CELL, "the solids need a thickness under their lowest top")
+    bx0, bx1, by0, by1 = terrain.bounds() if bounds is None else bounds
+    if not all(math.isfinite(v) for v in (bx0, bx1, by0, by1)) or bx1 < bx0 or by1 < by0:
+        raise TerrainError(describe("solids bounds", (bx0, bx1, by0, by1), "finite (x_min <= x_max, y_min <= y_max)"))
+    x0, x1, y0, y1 = bx0 - margin, bx1 + margin, by0 - margin, by1 + margin
+    boards = [
+        (k, max(b.x_min, x0), min(b.x_max, x1), max(b.y_min, y0), min(b.y_max, y1), b)
+        for k, b in enumerate(terrain.boards)
+        if b.x_max > x0 and b.x_min < x1 and b.y_max > y0 and b.y_min < y1
+    ]
+    xs = sorted({x0, x1, *(v for _, a, c, _, _, _ in boards for v in (a, c))})
+    ys = sorted({y0, y1, *(v for _, _, _, a, c, _ in boards for v in (a, c))})
+    ground: list[tuple[float, float, float, float]] = []
+    for ya, yb in itertools.pairwise(ys):
+        run: list[float] | None = None
+        for xa, xb in itertools.pairwise(xs):
+            cx, cy = (xa + xb) / 2, (ya + yb) / 2
+            covered = any(a <= cx <= c and lo <= cy <= hi for _, a, c, lo, hi, _ in boards)
+            if covered:
+                if run is not None:
+                    ground.append((run[0], run[1], ya, yb))
+                run = None
+            elif run is None:
+                run = [xa, xb]
+            else:
+                run[1] = xb
+        if run is not None:
+            ground.append((run[0], run[1], ya, yb))
+    if len(boards) + len(ground) > MAX_SOLIDS:
+        raise TerrainError(describe("terrain pieces", len(boards) + len(ground), f"at most {MAX_SOLIDS}"))
+    tops: list[tuple[float, float, float, float]] = []
+    for _, a, c, lo, hi, b in boards:
+        z = b.plane_height(np.array([a, c, c, a]), np.array([lo, lo, hi, hi]))
+        tops.append((float(z[0]), float(z[1]), float(z[2]), float(z[3])))
+    lowest = min([terrain.ground_height, *(min(t) for t in tops)])
+    bottom = lowest - depth
+    prisms = [
+        Prism(f"terrain_board_{k}", a, c, lo, hi, top, bottom, k)
+        for (k, a, c, lo, hi, _), top in zip(boards, tops, strict=True)
+    ]
+    g = terrain.ground_height
+    prisms += [
+        Prism(f"terrain_ground_{i}", a, c, lo, hi, (g, g, g, g), bottom, None)
+        for i, (a, c, lo, hi) in enumerate(ground)
+    ]
+    return TerrainSolids(tuple(prisms), x0, x1, y0, y1)
+
+
 def plan_bounds(plan: Plan, pad: float = 0.0) -> tuple[float, float, float, float]:
     """(x_min, x_max, y_min, y_max) of the plan's boards and of its footholds padded by ``pad``
     [m] (footholds may stand on the ground outside every board, as in ``mocap_board``).
@@ -287,18 +409,19 @@ def plan_bounds(plan: Plan, pad: float = 0.0) -> tuple[float, float, float, floa
     return (min(tx0, min(xs) - pad), max(tx1, max(xs) + pad), min(ty0, min(ys) - pad), max(ty1, max(ys) + pad))
 
 
-def check_footholds(plan: Plan, heightfield: Heightfield, sole_half_length: float) -> None:
-    """Refuse a plan with a foothold near a riser, where the heightfield is a one-cell ramp.
+def check_footholds(plan: Plan, surface: Heightfield | TerrainSolids, sole_half_length: float) -> None:
+    """Refuse a plan with a foothold near a riser.
 
     A riser is a board edge across which the terrain height jumps by more than
     ``JUMP_TOLERANCE``. Every foothold (start and stop stances included) must be at least
-    ``sole_half_length + heightfield.cell`` from every riser, in any direction (the sole may
-    have any yaw), and on the grid.
+    ``sole_half_length`` from every riser, in any direction (the sole may have any yaw), plus a
+    cell on a heightfield (where a riser is a one-cell ramp; on :class:`TerrainSolids` it is a
+    vertical step), and on the terrain's extent.
 
     Args:
         plan: the plan; its ``terrain`` and ``footholds`` are read.
-        heightfield: the rasterised terrain (its cell and extent are used).
-        sole_half_length: half the sole's length, in [m].
+        surface: the terrain as MuJoCo gets it (its extent, and a heightfield's cell).
+        sole_half_length: how far the sole reaches from its centre, in [m].
 
     Raises:
         RiserTooClose: naming the step, foot, distance and the required distance.
@@ -306,32 +429,38 @@ def check_footholds(plan: Plan, heightfield: Heightfield, sole_half_length: floa
     """
     if not (math.isfinite(sole_half_length) and sole_half_length >= 0):
         raise TerrainError(describe("sole_half_length", sole_half_length, "a finite number >= 0 m"))
-    required = sole_half_length + heightfield.cell
+    ramp = surface.cell if isinstance(surface, Heightfield) else 0.0
+    required = sole_half_length + ramp
     terrain = plan.terrain
     for k, foothold in enumerate(plan.footholds):
         px, py = foothold.position[0], foothold.position[1]
         where = _foothold_name(plan, k)
-        if not heightfield.contains(px, py):
+        if not surface.contains(px, py):
             raise TerrainError(
                 describe(
                     f"{where} ({foothold.foot.value} foot) position",
                     f"({px:.3f}, {py:.3f}) m",
-                    f"inside the heightfield x [{heightfield.x_min:.3f}, {heightfield.x_max:.3f}], "
-                    f"y [{heightfield.y_min:.3f}, {heightfield.y_max:.3f}] m",
-                    "rasterize with bounds that cover the footholds",
+                    f"inside the terrain x [{surface.x_min:.3f}, {surface.x_max:.3f}], "
+                    f"y [{surface.y_min:.3f}, {surface.y_max:.3f}] m",
+                    "build the terrain with bounds that cover the footholds",
                 )
             )
-        found = _nearest_jump(terrain, px, py, required, heightfield.cell)
+        found = _nearest_jump(terrain, px, py, required, ramp or DEFAULT_CELL)
         if found is not None:
             distance, jump, qx, qy = found
+            shape = ", rasterised as a one-cell ramp" if ramp else ""
+            rule = (
+                f"half the sole length + a cell = {sole_half_length:.3f} + {ramp:.3f} = "
+                if ramp
+                else "half the sole length "
+            )
             raise RiserTooClose(
                 describe(
                     f"{where} ({foothold.foot.value} foot at ({px:.3f}, {py:.3f}) m): distance to the riser at "
-                    f"({qx:.3f}, {qy:.3f}) m (a {jump:.3f} m height jump, rasterised as a one-cell ramp)",
+                    f"({qx:.3f}, {qy:.3f}) m (a {jump:.3f} m height jump{shape})",
                     f"{distance:.4f} m",
-                    f">= half the sole length + a cell = {sole_half_length:.3f} + {heightfield.cell:.3f} "
-                    f"= {required:.3f} m",
-                    "move the foothold away from the board edge, lengthen the board, or use a smaller cell",
+                    f">= {rule}{required:.3f} m",
+                    "move the foothold away from the board edge or lengthen the board",
                 ),
                 step=foothold.step,
                 foothold=k,

@@ -9,7 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from planner.cli import EXIT_PLAN, EXIT_USAGE, main
+from planner.cli import main
+from planner.exitcodes import PLAN as EXIT_PLAN
+from planner.exitcodes import USAGE as EXIT_USAGE
 from planner.spec import load_spec
 
 

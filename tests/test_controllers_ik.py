@@ -9,7 +9,10 @@ from _controllers_common import flat_model, walkable_plan, walkable_trajectory
 
 import planner
 from controllers.errors import InvalidPlan, ModelMismatch, NonFiniteValue, UnreachablePlan
-from controllers.ik import IKConfig, differentiate, solve_plan, stance_pose
+from controllers.ik import IKConfig, differentiate, solve_plan
+from models.errors import StanceUnreachable
+from models.robot import describe_robot
+from models.stance import solve_stance
 from planner.presets import build_preset
 from planner.side import Side
 from sim.scene import build_scene
@@ -39,10 +42,10 @@ def test_ik_velocities_and_accelerations_are_smooth_and_finite() -> None:
     assert np.abs(jt.qd[0]).max() < 1e-3 and np.abs(jt.qd[-1]).max() < 1e-3
 
 
-def test_stance_pose_puts_the_soles_on_the_first_footholds_and_the_com_at_rest() -> None:
+def test_without_a_start_configuration_the_ik_starts_in_the_plan_start_stance() -> None:
     model, plan = flat_model(), walkable_plan()
     data = mujoco.MjData(model)
-    data.qpos[:] = stance_pose(model, plan)
+    data.qpos[:] = walkable_trajectory().q[0]
     mujoco.mj_forward(model, data)
     np.testing.assert_allclose(data.subtree_com[1], plan.start.com_rest, atol=1e-5)
     for foothold in plan.footholds[:2]:
@@ -65,21 +68,33 @@ def test_differentiate_recovers_a_constant_joint_velocity() -> None:
     np.testing.assert_allclose(qdd, 0.0, atol=1e-6)
 
 
-def test_a_plan_with_the_com_too_high_is_unreachable_naming_the_step_and_time() -> None:
+def test_a_start_stance_with_the_com_too_high_is_unreachable_naming_the_legs() -> None:
     plan = planner.plan(build_preset("flat", overrides={"n_steps": "3", "com_height": "1.3"}))
-    with pytest.raises(UnreachablePlan) as info:
+    with pytest.raises(StanceUnreachable, match="legs 0.970 m hip to sole") as info:
         solve_plan(flat_model(), plan)
+    assert info.value.com_error > 0.1
+
+
+def test_steps_too_long_for_the_legs_are_unreachable_naming_the_step_time_and_joint() -> None:
+    plan = planner.plan(build_preset("flat", overrides={"n_steps": "3", "step_length": "0.8"}))
+    model = flat_model()
+    com_rest, feet = plan.start_targets()
+    q_start = solve_stance(model, com_rest, feet, config=None).qpos  # the stance itself is reachable
+    with pytest.raises(UnreachablePlan) as info:
+        solve_plan(model, plan, q_start=q_start)
     err = info.value
-    assert err.step == 0 and err.time == 0.0 and err.quantity == "com"
-    assert err.value > 0.1
-    assert "t = 0.000 s" in str(err) and "step 0" in str(err) and "lower com_height" in str(err)
+    assert err.step == 0 and 0.5 < err.time < plan.steps[0].apex_time and err.quantity == "com"
+    assert err.joints and all(j.endswith(("_knee", "_hip_pitch", "_ankle_pitch")) for j in err.joints)
+    assert f"t = {err.time:.3f} s" in str(err) and "step 0" in str(err) and "shorten step_length" in str(err)
+    assert f"legs {describe_robot(model).leg_length:.3f} m hip to sole" in str(err)
 
 
 def test_a_crouched_long_stance_is_unreachable_at_the_ankle_dorsiflexion_limit() -> None:
     overrides = {"n_steps": "3", "com_height": "0.85", "step_length": "0.45"}
     plan = planner.plan(build_preset("flat", overrides=overrides))
-    with pytest.raises(UnreachablePlan, match=r"left_ankle_pitch = -0\.900 \(range \[-0\.9, 0\.9\]\)"):
-        stance_pose(flat_model(), plan)
+    with pytest.raises(StanceUnreachable, match=r"left_ankle_pitch = -0\.900 \(range \[-0\.9, 0\.9\]\)") as info:
+        solve_plan(flat_model(), plan)
+    assert "left_ankle_pitch" in info.value.joints
 
 
 def test_a_non_finite_plan_sample_is_refused_before_mink_sees_it() -> None:

@@ -4,7 +4,6 @@ import mujoco
 import numpy as np
 from _controllers_common import flat_model, walkable_plan, walkable_trajectory
 
-from controllers.ik import stance_pose
 from controllers.wbc import WholeBodyController
 
 PELVIS_MIN = 0.6  # m, below this the robot has fallen
@@ -14,7 +13,7 @@ TILT_MAX = 0.5  # rad of torso tilt
 def test_the_biped_walks_a_short_flat_plan_to_the_end_without_falling() -> None:
     model, plan = flat_model(), walkable_plan()
     data = mujoco.MjData(model)
-    data.qpos[:] = stance_pose(model, plan)
+    data.qpos[:] = walkable_trajectory().q[0]
     mujoco.mj_forward(model, data)
     wbc = WholeBodyController(model, plan, walkable_trajectory())
     pelvis, torso = model.body("pelvis").id, model.body("torso").id

@@ -8,13 +8,12 @@ import pytest
 from _controllers_common import flat_model, walkable_plan, walkable_trajectory
 
 from controllers.contacts import local_wrench_map, pyramid_matrix, shared_tangential_map, wrench_matrix
-from controllers.ik import stance_pose
-from controllers.policy import MODE_HOLD, MODE_OK, MODE_SAFE, FailurePolicy, FailurePolicyConfig
+from controllers.policy import MODE_HOLD, MODE_OK, MODE_SAFE, FailurePolicy, FailurePolicyConfig, TickFailure
 from controllers.qp_backend import QPSettings, QPSolution, SparseQP
-from controllers.robot import build_index
 from controllers.schedule import ContactSchedule, ScheduleConfig
 from controllers.tasks import jacobian_rate_product, orientation_error
 from controllers.wbc import TickResult, WBCConfig, WholeBodyController
+from models.robot import describe_robot
 from planner.side import Side
 
 TORQUE_SLACK = 1e-6  # N m, the clip in WholeBodyController._torques
@@ -24,7 +23,7 @@ FORCE_TOL = 2.0  # N, OSQP at eps 1e-4 on forces of a few hundred N
 def _standing() -> tuple[mujoco.MjModel, mujoco.MjData, WholeBodyController]:
     model = flat_model()
     data = mujoco.MjData(model)
-    data.qpos[:] = stance_pose(model, walkable_plan())
+    data.qpos[:] = walkable_trajectory().q[0]
     mujoco.mj_forward(model, data)
     return model, data, WholeBodyController(model, walkable_plan(), walkable_trajectory())
 
@@ -64,27 +63,28 @@ def test_the_wrench_matrix_equals_the_corner_point_jacobians() -> None:
     data.qpos[:] = model.key("stand").qpos
     data.qpos[7:] += np.random.default_rng(1).normal(scale=0.1, size=model.nv - 6)
     mujoco.mj_forward(model, data)
-    index = build_index(model)
+    robot = describe_robot(model)
     rng = np.random.default_rng(2)
     side = Side.LEFT
-    site = index.sole_site[side]
+    site = robot.feet[side].site
+    corners = robot.feet[side].sole.corners
     r_site = data.site_xmat[site].reshape(3, 3)
     r_force = _rotation(rng)
     phi = rng.normal(size=12)
     jp, jr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
     mujoco.mj_jacSite(model, data, jp, jr, site)
-    via_site = np.vstack([jp, jr]).T @ wrench_matrix(r_site, index.corners_sole[side], r_force) @ phi
+    via_site = np.vstack([jp, jr]).T @ wrench_matrix(r_site, corners, r_force) @ phi
     via_points = np.zeros(model.nv)
-    for i, c in enumerate(index.corners_sole[side]):
+    for i, c in enumerate(corners):
         point = data.site_xpos[site] + r_site @ c
         jc = np.zeros((3, model.nv))
-        mujoco.mj_jac(model, data, jc, None, point, index.foot_body[side])
+        mujoco.mj_jac(model, data, jc, None, point, robot.feet[side].body)
         via_points += jc.T @ (r_force @ phi[3 * i : 3 * i + 3])
     np.testing.assert_allclose(via_site, via_points, atol=1e-10)
 
 
 def test_the_shared_shear_map_reproduces_the_foot_wrench_and_splits_a_shear_equally() -> None:
-    corners = build_index(flat_model()).corners_sole[Side.RIGHT]
+    corners = describe_robot(flat_model()).feet[Side.RIGHT].sole.corners
     k = shared_tangential_map(corners)
     e = local_wrench_map(corners)
     v = np.array([100.0, 150.0, 200.0, 250.0, 30.0, -20.0, 4.0])
@@ -213,12 +213,13 @@ def test_the_policy_state_machine_holds_then_goes_safe_and_stays_there() -> None
     good = np.array([1.0, -1.0])
     tau, mode = policy.apply(good, q, qd, None)
     assert mode == MODE_OK and np.array_equal(tau, good)
-    tau, mode = policy.apply(None, q, qd, "fail 1")
+    tau, mode = policy.apply(None, q, qd, TickFailure("fail 1", 0.001, "qp"))
     assert mode == MODE_HOLD and np.array_equal(tau, good)
-    tau, mode = policy.apply(None, q, qd, "fail 2")
+    tau, mode = policy.apply(None, q, qd, TickFailure("fail 2", 0.002, "qp"))
     assert mode == MODE_HOLD and np.array_equal(tau, good)
-    tau, mode = policy.apply(None, q + 0.1, qd, "fail 3")
+    tau, mode = policy.apply(None, q + 0.1, qd, TickFailure("fail 3", 0.003, "qp"))
     assert mode == MODE_SAFE and policy.failed and policy.failure is not None and "fail 3" in policy.failure
+    assert policy.detail is not None and policy.detail.time == 0.003 and policy.detail.quantity == "qp"
     np.testing.assert_allclose(tau, 0.0)  # the pose on entering safe mode is the hold target
     tau, mode = policy.apply(good, q + 0.2, qd + 1.0, None)  # a success no longer helps
     assert mode == MODE_SAFE

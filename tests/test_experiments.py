@@ -156,17 +156,18 @@ def test_a_controller_failure_mid_walk_is_a_failed_run_with_partial_records(
 ):
     real = walk_module.WholeBodyController
 
-    def failing(model, plan, jt, config=None, friction=None):
-        probe = real(model, plan, jt, config, friction=friction)
+    def failing(model, plan, jt, config=None, friction=None, robot=None):
+        probe = real(model, plan, jt, config, friction=friction, robot=robot)
         qp = _FailingAfter(probe.p_mask, probe.a_mask, probe.config.qp, fail_after=1500)
-        return real(model, plan, jt, config, friction=friction, solver=qp)
+        return real(model, plan, jt, config, friction=friction, solver=qp, robot=robot)
 
     monkeypatch.setattr(walk_module, "WholeBodyController", failing)
     out = tmp_path / "fail"
     result = run_walk(WalkConfig(out=out, preset="flat", overrides={"n_steps": "4"}, progress=False))
     assert result.status == "failed"
     m = result.metrics
-    assert m["failure"].startswith("controller failure") and m["qp_failures"] >= 1
+    assert m["failure"]["kind"] == "controller" and m["failure"]["message"].startswith("controller failure")
+    assert m["failure"]["quantity"] == "qp" and m["failure"]["time"] > 1.4 and m["qp_failures"] >= 1
     assert m["steps_completed"] < m["steps_planned"]
     assert json.loads((out / "status.json").read_text())["status"] == "failed"
     assert (out / "log.npz").is_file()
@@ -207,8 +208,8 @@ def test_an_internal_error_is_a_failed_run_with_its_traceback_kept(tmp_path: Pat
 
     monkeypatch.setattr(walk_module, "solve_plan", broken)
     result = run_walk(WalkConfig(out=tmp_path / "bug", preset="flat", overrides={"n_steps": "3"}, progress=False))
-    assert result.status == "failed" and result.metrics["failure"].startswith(
-        "internal error: RuntimeError: injected bug"
-    )
+    failure = result.metrics["failure"]
+    assert result.status == "failed" and failure["kind"] == "internal"
+    assert failure["message"].startswith("RuntimeError: injected bug") and result.exit_code == 70
     assert "injected bug" in (tmp_path / "bug" / "traceback.txt").read_text()
     assert json.loads((tmp_path / "bug" / "status.json").read_text())["status"] == "failed"

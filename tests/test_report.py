@@ -16,10 +16,10 @@ from experiments.report import (
     Run,
     distinct_terrains,
     main,
-    run_status,
     seed_note,
     swing_figures,
 )
+from experiments.rundir import read_status
 from planner.presets import build_preset
 
 
@@ -32,19 +32,19 @@ def test_report_runs_the_matrix_once_and_writes_the_report_and_readme_section(tm
         main(["--out", str(out), "--cases", "mocap_board", "--seeds", "1", "--jobs", "2", "--readme", str(readme)]) == 0
     )
     first = capsys.readouterr().out
-    assert "0 of 3 runs already complete" in first
+    assert "0 of 3 runs reused" in first
     for ds in ("0", "0.25", "0.5"):
         run = Run(CASE_NAMES["mocap_board"], 0, float(ds))
-        assert run_status(out / "runs" / run.name) == "failed"
+        assert read_status(out / "runs" / run.name)["status"] == "failed"
         metrics = json.loads((out / "runs" / run.name / "metrics.json").read_text())
-        assert "unreachable" in metrics["failure"]
+        assert metrics["failure"]["kind"] == "unreachable" and "unreachable" in metrics["failure"]["message"]
     report = (out / "report.md").read_text()
     assert "## mocap_board" in report and "Failures (exactly why)" in report and "predicted least mu" in report
     text = readme.read_text()
     assert "old" not in text and "mocap_board | 0 of 1" in text and text.endswith("tail\n")
     # a second call re-runs nothing (failed runs are deterministic)
     assert main(["--out", str(out), "--cases", "mocap_board", "--seeds", "1"]) == 0
-    assert "3 of 3 runs already complete; running 0" in capsys.readouterr().out
+    assert "3 of 3 runs reused (same configuration hash); running 0" in capsys.readouterr().out
 
 
 def test_unknown_cases_are_rejected(tmp_path: Path, capsys):

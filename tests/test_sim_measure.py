@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 
 import planner
+from models.robot import describe_foot
 from planner.presets import build_preset
 from planner.side import Side
 from planner.terrain import Board, Terrain
+from sim.errors import SimError
 from sim.hold import JointHold
-from sim.ids import foot_ids
 from sim.measure import Meter, MeterConfig
 from sim.probe import PROBE_MASS, probe_spec
 from sim.scene import REST_PENETRATION, add_terrain, build_scene
@@ -32,14 +33,14 @@ def _probe_on_board(board, mu):
     data.qpos[0:3] = np.array(board.origin) - REST_PENETRATION * rot.reshape(3, 3)[:, 2]
     data.qpos[3:7] = quat
     mujoco.mj_forward(model, data)
-    return model, data, Meter(model, {Side.LEFT: foot_ids(model, Side.LEFT)}, root_body=1)
+    return model, data, Meter(model, {Side.LEFT: describe_foot(model, Side.LEFT)}, root_body=1)
 
 
 @pytest.fixture(scope="module")
 def standing():
     plan = planner.plan(build_preset("flat"))
     scene = build_scene(plan)
-    hold = JointHold.at_current_pose(scene.model, scene.data, scene.ids)
+    hold = JointHold.at_current_pose(scene.model, scene.data, scene.robot)
     sim = Simulator(scene)
     meter = Meter.for_scene(scene)
     for _ in range(300):
@@ -55,12 +56,12 @@ def test_the_standing_robot_carries_its_weight_on_both_soles(standing):
         assert foot.loaded and foot.stance and foot.contacts == 4  # one per sphere, off the grid's edges
         assert foot.normal_force == pytest.approx(scene.weight / 2, rel=0.05)
         # the CoP lies inside the sole rectangle, near its centre
-        site = scene.data.site_xpos[scene.ids.feet[side].site]
+        site = scene.data.site_xpos[scene.robot.feet[side].site]
         assert abs(foot.cop[0] - site[0]) < 0.12 and abs(foot.cop[1] - site[1]) < 0.05
         assert foot.min_margin > 0.999  # flat ground, no tangential load
         assert foot.slip_speed < 1e-5 and not foot.slipping
     assert m.other_contacts == 0
-    assert np.array_equal(m.com, scene.data.subtree_com[scene.ids.root_body])
+    assert np.array_equal(m.com, scene.data.subtree_com[scene.robot.root_body])
 
 
 def test_foot_forces_equal_mj_contact_force_in_the_world_frame(standing):
@@ -70,8 +71,12 @@ def test_foot_forces_equal_mj_contact_force_in_the_world_frame(standing):
     per_foot = {side: np.zeros(3) for side in Side}
     for i in range(data.ncon):
         mujoco.mj_contactForce(model, data, i, f6)
-        side = next(s for s, f in scene.ids.feet.items() if data.contact[i].geom[1] in f.geoms)
-        per_foot[side] += data.contact[i].frame.reshape(3, 3).T @ f6[:3]
+        g0, g1 = data.contact[i].geom
+        side = next(s for s, f in scene.robot.feet.items() if g0 in f.geoms or g1 in f.geoms)
+        # the force acts on geom[1]; the foot is geom[0] on the exact terrain (MuJoCo orders a pair
+        # by geom type: sphere before mesh) and geom[1] on a heightfield
+        sign = 1.0 if g1 in scene.robot.feet[side].geoms else -1.0
+        per_foot[side] += sign * data.contact[i].frame.reshape(3, 3).T @ f6[:3]
     for side in Side:
         assert m.feet[side].force == pytest.approx(per_foot[side], abs=1e-9)
 
@@ -79,7 +84,7 @@ def test_foot_forces_equal_mj_contact_force_in_the_world_frame(standing):
 def test_the_pyramidal_fallback_gives_the_same_wrench():
     plan = planner.plan(build_preset("flat"))
     scene = build_scene(plan)
-    hold = JointHold.at_current_pose(scene.model, scene.data, scene.ids)
+    hold = JointHold.at_current_pose(scene.model, scene.data, scene.robot)
     sim = Simulator(scene)
     for _ in range(50):
         sim.step(hold(scene.data))
@@ -133,8 +138,9 @@ def test_a_sliding_sole_is_a_slip_event_and_its_slip_distance_is_how_far_it_slid
 
 
 def test_slip_thresholds_are_validated():
-    with pytest.raises(Exception, match="slip_speed"):
+    with pytest.raises(SimError, match="slip_speed") as info:
         MeterConfig(slip_speed=-1.0)
+    assert type(info.value) is SimError  # the package's own error, with the field in its message
 
 
 def test_the_com_velocity_is_the_derivative_of_the_com():
@@ -142,8 +148,8 @@ def test_the_com_velocity_is_the_derivative_of_the_com():
     scene = build_scene(plan)
     meter = Meter.for_scene(scene)
     sim = Simulator(scene)
-    hold = JointHold.at_current_pose(scene.model, scene.data, scene.ids)
-    knees = [scene.ids.actuators.names.index(f"{s.value}_knee") for s in Side]
+    hold = JointHold.at_current_pose(scene.model, scene.data, scene.robot)
+    knees = [scene.robot.actuators.names.index(f"{s.value}_knee") for s in Side]
     squat = np.array(hold.q_ref)
     squat[knees] += 0.1  # a smooth squat: the CoM moves down
     hold = JointHold(squat, hold.tau_ff, hold.qpos_adr, hold.dof_adr, hold.ctrl_range)

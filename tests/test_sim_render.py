@@ -17,9 +17,21 @@ from sim.scene import build_scene
 SMALL = RenderConfig(width=160, height=120)
 REPO = Path(__file__).resolve().parent.parent
 
-needs_gl = pytest.mark.skipif(
-    render_unavailable() is not None, reason=f"offscreen rendering unavailable: {render_unavailable()}"
-)
+REQUIRE_GL = ("CI", "FOOTPLACE_REQUIRE_GL")  # where rendering must work (.ci/run sets CI=1)
+
+
+@pytest.fixture
+def gl() -> None:
+    """Skip a rendering test where offscreen GL is unavailable, but fail it in CI (which has EGL)."""
+    reason = render_unavailable()
+    if reason is None:
+        return
+    if any(os.environ.get(name) for name in REQUIRE_GL):
+        pytest.fail(f"offscreen rendering is required here ({'/'.join(REQUIRE_GL)} set): {reason}")
+    pytest.skip(f"offscreen rendering unavailable: {reason}")
+
+
+needs_gl = pytest.mark.usefixtures("gl")
 
 
 @pytest.fixture(scope="module")
@@ -47,8 +59,9 @@ def test_the_planned_footholds_and_com_path_are_drawn(scene):
 
 
 @needs_gl
-def test_heightfield_edits_reach_the_renderer_after_upload(scene):
-    model, hid = scene.model, scene.ids.hfield
+def test_heightfield_edits_reach_the_renderer_after_upload():
+    scene = build_scene(planner.plan(build_preset("inclined")), heightfield=True)
+    model, hid = scene.model, scene.hfield
     adr, n = model.hfield_adr[hid], model.hfield_nrow[hid] * model.hfield_ncol[hid]
     saved = model.hfield_data[adr : adr + n].copy()
     try:

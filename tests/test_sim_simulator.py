@@ -31,13 +31,13 @@ def test_auto_reset_is_disabled(scene):
 
 def test_an_injected_nan_raises_with_the_time_the_warning_and_the_last_good_state(scene):
     sim = Simulator(scene)
-    hold = JointHold.at_current_pose(scene.model, scene.data, scene.ids)
+    hold = JointHold.at_current_pose(scene.model, scene.data, scene.robot)
     for _ in range(20):
         sim.step(hold(scene.data))
     good = np.zeros(mujoco.mj_stateSize(scene.model, STATE))
     mujoco.mj_getState(scene.model, scene.data, good, STATE)
     ctrl = hold(scene.data)
-    scene.data.qpos[scene.ids.actuators.qpos[3]] = np.nan
+    scene.data.qpos[scene.robot.actuators.qpos[3]] = np.nan
     with pytest.raises(SimulationDiverged, match="mjWARN_BADQPOS") as info:
         sim.step(ctrl)
     err = info.value
@@ -58,7 +58,7 @@ def test_a_huge_velocity_raises_bad_qvel(scene):
 
 def test_the_last_good_state_replays_to_the_same_point(scene):
     sim = Simulator(scene)
-    hold = JointHold.at_current_pose(scene.model, scene.data, scene.ids)
+    hold = JointHold.at_current_pose(scene.model, scene.data, scene.robot)
     sim.step(hold(scene.data), n=10)
     snapshot = sim.last_good_state
     ctrl = hold(scene.data)
@@ -75,7 +75,7 @@ def test_non_finite_ctrl_is_refused_before_stepping(scene, bad):
     ctrl = np.zeros(scene.model.nu)
     ctrl[4] = bad
     before = scene.data.qpos.copy()
-    with pytest.raises(ControlError, match=scene.ids.actuators.names[4]):
+    with pytest.raises(ControlError, match=scene.robot.actuators.names[4]):
         sim.step(ctrl)
     assert scene.data.time == 0.0
     assert np.array_equal(scene.data.qpos, before)
@@ -98,7 +98,7 @@ def test_a_wrongly_shaped_ctrl_is_refused(scene):
 def _trajectory(plan, seed, steps=400):
     scene = build_scene(plan)
     sim = Simulator(scene)
-    hold = JointHold.at_current_pose(scene.model, scene.data, scene.ids)
+    hold = JointHold.at_current_pose(scene.model, scene.data, scene.robot)
     rng = np.random.default_rng(seed)
     qpos = []
     for _ in range(steps):
@@ -116,7 +116,7 @@ def test_the_same_inputs_give_a_bitwise_identical_trajectory(plan):
 
 def test_reset_restores_the_initial_state_and_the_guard(scene):
     sim = Simulator(scene)
-    hold = JointHold.at_current_pose(scene.model, scene.data, scene.ids)
+    hold = JointHold.at_current_pose(scene.model, scene.data, scene.robot)
     sim.step(hold(scene.data), n=30)
     sim.reset()
     assert scene.data.time == 0.0

@@ -1,5 +1,5 @@
-"""The heightfield against the planner's terrain function: mj_ray, row order, normalisation, noise
-and the riser check.
+"""The terrain as MuJoCo gets it against the planner's terrain function: the exact solids and the
+heightfield (mj_ray, row order, normalisation, noise) and the riser check.
 """
 
 import math
@@ -9,16 +9,20 @@ import numpy as np
 import pytest
 
 import planner
+from models.robot import DEFAULT_ROBOT, load_robot
 from planner.presets import build_preset, preset_names
+from planner.side import Side
 from planner.terrain import Board, Terrain
 from sim.errors import RiserTooClose, TerrainError
 from sim.scene import add_terrain
-from sim.terrain import DEFAULT_CELL, HeightNoise, check_footholds, plan_bounds, rasterize
+from sim.terrain import DEFAULT_CELL, HeightNoise, check_footholds, plan_bounds, rasterize, solids
 
-SOLE_HALF_LENGTH = 0.1325  # m, the biped's sphere centres (0.12) plus the sphere radius
+SOLE_HALF_LENGTH = load_robot(DEFAULT_ROBOT).feet[Side.LEFT].sole.reach  # m, the biped's spheres' reach
 RAY_TOP = 10.0  # m, rays start this high
-FOOTHOLD_TOL = 2e-3  # m, the issue's requirement at footholds
-PLANE_TOL = 2e-3  # m, plus slope * cell, the issue's requirement anywhere on a board
+FOOTHOLD_TOL = 2e-3  # m: the terrain MuJoCo gets is where the planner put each foothold
+RASTER_TOL = 1e-5  # m: float32 rounding of the heightfield's normalised data (measured: under 1e-6)
+EXACT_TOL = 1e-6  # m: the solids' tops are the boards' planes, to float32 rounding (MuJoCo stores mesh vertices as
+# float32: a relative 6e-8, 3e-7 m at the 5 m of the longest preset)
 
 
 def _model(heightfield, friction=1.0):
@@ -56,20 +60,55 @@ def test_mj_ray_at_random_points_of_each_preset_matches_the_terrain_function(nam
     mujoco.mj_forward(model, data)
     x0, x1, y0, y1 = terrain.bounds()
     cell = hf.cell
-    checked, worst = 0, 0.0
+    checked = 0
     for x, y in zip(rng.uniform(x0, x1, 400), rng.uniform(y0, y1, 400), strict=True):
         # the raster is exact where every vertex of the point's cell lies on the point's board:
         # more than a cell from the edges of every board
-        i = terrain.board_index(x, y)
         if min(_edge_distance(b, x, y) for b in terrain.boards) <= cell * 1.001:
             continue
-        slope = 0.0 if i is None else math.hypot(terrain.boards[i].slope_x, terrain.boards[i].slope_y)
         error = abs(_ray(model, data, x, y) - terrain.height_at(x, y))
-        assert error <= PLANE_TOL + slope * cell, (x, y, error)
-        worst = max(worst, error)
+        assert error < RASTER_TOL, (x, y, error)
         checked += 1
     assert checked > 250
-    assert worst < 1e-5  # measured: float32 rounding of the normalised data only
+
+
+def _solid_model(plan):
+    spec = mujoco.MjSpec()
+    add_terrain(spec, solids(plan.terrain, bounds=plan_bounds(plan, SOLE_HALF_LENGTH)), 1.0)
+    model = spec.compile()
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    return model, data
+
+
+@pytest.mark.parametrize("name", preset_names())
+def test_mj_ray_on_the_exact_solids_matches_the_terrain_function_up_to_the_board_edges(name, rng):
+    plan = _plan(name)
+    terrain = plan.terrain
+    model, data = _solid_model(plan)
+    x0, x1, y0, y1 = terrain.bounds()
+    checked = 0
+    for x, y in zip(rng.uniform(x0, x1, 400), rng.uniform(y0, y1, 400), strict=True):
+        if min(_edge_distance(b, x, y) for b in terrain.boards) < 1e-6:
+            continue  # on a riser the height is either side's
+        assert abs(_ray(model, data, x, y) - terrain.height_at(x, y)) < EXACT_TOL, (x, y)
+        checked += 1
+    assert checked > 390
+
+
+def test_the_solids_cover_the_extent_with_boards_and_ground():
+    plan = _plan("mocap_board")  # one ramp on the ground: the robot walks on both
+    surface = solids(plan.terrain, bounds=plan_bounds(plan, SOLE_HALF_LENGTH))
+    boards = [p for p in surface.prisms if p.board is not None]
+    ground = [p for p in surface.prisms if p.board is None]
+    assert len(boards) == 1 and 1 <= len(ground) <= 4
+    area = sum((p.x_max - p.x_min) * (p.y_max - p.y_min) for p in surface.prisms)
+    extent = (surface.x_max - surface.x_min) * (surface.y_max - surface.y_min)
+    assert area == pytest.approx(extent, rel=1e-12)  # no gap, no overlap
+    model, data = _solid_model(plan)
+    near_end = plan.terrain.boards[0].x_min
+    assert _ray(model, data, near_end - 0.01, 0.0) == pytest.approx(0.0, abs=EXACT_TOL)  # ground
+    assert _ray(model, data, near_end + 1e-3, 0.0) > 0.44  # a vertical riser: the 0.45 m step up
 
 
 @pytest.mark.parametrize("name", preset_names())
@@ -176,7 +215,18 @@ def test_footholds_far_from_risers_pass_and_continuous_boards_are_no_risers():
     check_footholds(slope, rasterize(slope.terrain, cell=0.1), SOLE_HALF_LENGTH)
 
 
-def test_a_foothold_off_the_grid_is_refused():
-    plan = _plan("mocap_board")  # its last footholds stand on the ground beyond the board
-    with pytest.raises(TerrainError, match="inside the heightfield"):
+def test_a_foothold_off_the_terrain_is_refused():
+    plan = _plan("mocap_board")  # its stance footholds stand on the ground beyond the board
+    with pytest.raises(TerrainError, match="inside the terrain"):
         check_footholds(plan, rasterize(plan.terrain, margin=0.1), SOLE_HALF_LENGTH)
+    with pytest.raises(TerrainError, match="inside the terrain"):
+        check_footholds(plan, solids(plan.terrain, margin=0.1), SOLE_HALF_LENGTH)
+
+
+def test_on_exact_solids_a_riser_needs_only_the_sole_reach():
+    plan = planner.plan(build_preset("inclined", overrides={"step_length": "0.3"}))  # risers 0.15 m away
+    surface = solids(plan.terrain, bounds=plan_bounds(plan, SOLE_HALF_LENGTH))
+    check_footholds(plan, surface, SOLE_HALF_LENGTH)  # 0.15 m >= 0.1325 m: a vertical step is clear
+    with pytest.raises(RiserTooClose, match="half the sole length") as info:
+        check_footholds(plan, surface, 0.16)
+    assert info.value.required == pytest.approx(0.16)

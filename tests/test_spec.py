@@ -140,7 +140,7 @@ def test_stance_feet_must_lie_outside_the_steps():
 
 def test_at_least_two_steps_are_required():
     msgs = problems('name = "one"\n[[steps]]\nx = 0.0\nz = 0.0\ny = -0.1\napex_velocity = 0.5\n')
-    assert any(m.startswith("steps:") and "at least 2" in m for m in msgs)
+    assert any(m.startswith("steps:") and "2 to 10000 [[steps]] entries" in m for m in msgs)
 
 
 def test_integrator_method_is_checked():

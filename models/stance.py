@@ -1,12 +1,17 @@
-"""One whole-body pose by inverse kinematics (mink): CoM and both soles where asked, torso upright.
+"""The one stance solver of footplace: a whole-body pose by inverse kinematics (mink) with the CoM
+and both soles where asked and the torso upright.
 
 The solve iterates mink's differential IK as a damped Gauss-Newton method (unit time step, unit
-task gains): sole frame tasks (``{side}_sole`` sites, position and orientation), a CoM task, an
-orientation task on the ``torso`` body, a posture regularisation towards the ``stand`` keyframe and
-the joint limits (``ConfigurationLimit``). The posture weight is lowered as the pose converges, so
-the regularisation picks the redundant posture without biasing the targets.
+task gains): sole frame tasks (the ``{side}_sole`` sites, position and orientation) as equality
+constraints, a CoM task, an orientation task on the ``torso`` body, a posture regularisation
+towards the ``stand`` keyframe and the joint limits (``ConfigurationLimit``). The posture weight is
+lowered as the pose converges, so the regularisation picks the redundant posture without biasing
+the targets.
 
-mink's ``ComTask`` reads ``data.subtree_com[1]``: the robot must be body 1 of the model (checked).
+``sim.build_scene`` places the robot in the plan's start stance with it, and ``controllers.ik``
+starts from it when no start configuration is given. mink's ``ComTask`` reads
+``data.subtree_com[1]``: the robot must be body 1 of the model (checked by
+:func:`models.robot.describe_robot`).
 """
 
 from __future__ import annotations
@@ -21,26 +26,21 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from models import contract
+from models.errors import InvalidTarget, StanceError, StanceUnreachable, describe
+from models.robot import RobotDescription, describe_robot, joints_at_limits
 from planner.side import Side
-from sim.errors import InvalidTarget, NameNotFound, PoseError, PoseUnreachable, describe
 
 FloatArray = NDArray[np.float64]
 
-POSTURE_KEY = "stand"  # keyframe the posture task regularises towards
-TORSO_BODY = "torso"
 SOLVER = "daqp"  # mink's QP backend (required positional argument of solve_ik)
 SOLE_COST = 10.0  # sole task weight relative to the CoM and torso tasks (1)
 FALLBACK_COST = 1e3  # sole weight when the soles cannot be equality constraints for a step
 
 
-def sole_site_name(side: Side) -> str:
-    """The sole-centre site of a foot."""
-    return f"{side.value}_sole"
-
-
 @dataclass(frozen=True)
-class PoseConfig:
-    """Settings of :func:`solve_pose`.
+class StanceConfig:
+    """Settings of :func:`solve_stance`.
 
     Attributes:
         position_tolerance: largest accepted sole position error, in [m].
@@ -75,7 +75,7 @@ class FrameError:
 
 
 @dataclass(frozen=True)
-class PoseResult:
+class StanceResult:
     """A solved pose.
 
     Attributes:
@@ -93,35 +93,36 @@ class PoseResult:
     iterations: int
 
 
-def solve_pose(
+def solve_stance(
     model: mujoco.MjModel,
     com: ArrayLike,
     feet: Mapping[Side, tuple[ArrayLike, ArrayLike]],
     torso_quat: ArrayLike = (1.0, 0.0, 0.0, 0.0),
     q_init: ArrayLike | None = None,
-    config: PoseConfig | None = None,
-) -> PoseResult:
+    config: StanceConfig | None = None,
+    robot: RobotDescription | None = None,
+) -> StanceResult:
     """Solve for a pose with the CoM at ``com`` and each sole site at its ``(position, quat)``.
 
     Args:
-        model: a model with the biped as body 1, sites ``left_sole``/``right_sole``, body
-            ``torso`` and keyframe ``stand``.
+        model: a robot model or a scene holding it (naming contract: ``models/README.md``).
         com: CoM target in the world, in [m].
         feet: per foot, the sole site's position [m] and orientation (w, x, y, z).
         torso_quat: torso orientation target (w, x, y, z); upright by default.
         q_init: starting configuration; default: ``stand`` moved over the feet.
         config: tolerances and solver settings.
+        robot: the model's description (built from ``model`` when not given).
 
     Returns:
         The pose and its residual errors.
 
     Raises:
         InvalidTarget: for a non-finite or malformed target, or a key that is not a Side.
-        NameNotFound: when a required site, body or keyframe is missing.
-        PoseError: when the robot is not body 1.
-        PoseUnreachable: when the errors stay above tolerance; carries the best pose.
+        NameNotFound, ContractError: the model breaks the naming contract.
+        StanceUnreachable: when the errors stay above tolerance; carries the best pose.
     """
-    cfg = config or PoseConfig()
+    cfg = config or StanceConfig()
+    robot = robot if robot is not None else describe_robot(model)
     com_target = _vector("com", com, 3)
     targets = {}
     for side, (p, q) in feet.items():
@@ -131,12 +132,11 @@ def solve_pose(
     if not targets:
         raise InvalidTarget(describe("feet", "no targets", "a pose per Side"))
     torso_target = _quat("torso_quat", torso_quat)
-    _check_robot_is_body_1(model)
-    site_ids = {side: _id(model, mujoco.mjtObj.mjOBJ_SITE, sole_site_name(side), "site") for side in targets}
-    torso_id = _id(model, mujoco.mjtObj.mjOBJ_BODY, TORSO_BODY, "body")
-    q_stand = model.key_qpos[_id(model, mujoco.mjtObj.mjOBJ_KEY, POSTURE_KEY, "keyframe")].copy()
+    site_ids = {side: robot.feet[side].site for side in targets}
+    torso_id, root = robot.torso_body, robot.root_body
+    q_stand = np.array(robot.stand_qpos)
     q0 = (
-        _initial_guess(model, q_stand, com_target, targets, site_ids)
+        _initial_guess(model, root, q_stand, com_target, targets, site_ids)
         if q_init is None
         else _vector("q_init", q_init, model.nq)
     )
@@ -145,14 +145,14 @@ def solve_pose(
     soles, heavy = _sole_tasks(targets, SOLE_COST), _sole_tasks(targets, FALLBACK_COST)
     com_task = mink.ComTask(cost=1.0)
     com_task.set_target(com_target)
-    torso_task = mink.FrameTask(TORSO_BODY, "body", position_cost=0.0, orientation_cost=1.0)
+    torso_task = mink.FrameTask(contract.TORSO_BODY, "body", position_cost=0.0, orientation_cost=1.0)
     torso_task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(torso_target), np.zeros(3)))
     posture = mink.PostureTask(model, cost=cfg.posture_cost)
     posture.set_target(q_stand)
     limits: list[mink.Limit] = [mink.ConfigurationLimit(model)]
 
     def errors() -> tuple[float, dict[Side, tuple[float, float]], float]:
-        return _errors(configuration.data, com_target, targets, site_ids, torso_id, torso_target)
+        return _errors(configuration.data, root, com_target, targets, site_ids, torso_id, torso_target)
 
     posture_cost, iterations = cfg.posture_cost, 0
     best = (_score(errors()), configuration.q.copy())
@@ -164,7 +164,7 @@ def solve_pose(
             break
         velocity = _ik_step(configuration, [com_task, torso_task, posture], soles, heavy, limits, cfg.damping)
         if not np.all(np.isfinite(velocity)):
-            raise PoseError(describe("IK velocity", "non-finite values", "finite", "check the targets and the model"))
+            raise StanceError(describe("IK velocity", "non-finite values", "finite", "check the targets and the model"))
         configuration.integrate_inplace(velocity, 1.0)
         iterations += 1
         posture_cost = max(posture_cost / cfg.posture_decay, cfg.posture_cost_min)
@@ -175,13 +175,15 @@ def solve_pose(
     qpos.setflags(write=False)
     com_error, foot, torso_error = errors()
     foot_errors = MappingProxyType({side: FrameError(p, o) for side, (p, o) in foot.items()})
-    result = PoseResult(qpos, com_error, foot_errors, torso_error, iterations)
-    _check_tolerances(result, cfg, com_target)
+    result = StanceResult(qpos, com_error, foot_errors, torso_error, iterations)
+    _check_tolerances(model, result, cfg, com_target, robot)
     return result
 
 
-def _check_tolerances(result: PoseResult, cfg: PoseConfig, com_target: FloatArray) -> None:
-    """Raise :class:`PoseUnreachable` when ``result`` misses a tolerance of ``cfg``."""
+def _check_tolerances(
+    model: mujoco.MjModel, result: StanceResult, cfg: StanceConfig, com_target: FloatArray, robot: RobotDescription
+) -> None:
+    """Raise :class:`StanceUnreachable` when ``result`` misses a tolerance of ``cfg``."""
     feet = result.foot_errors
     bad_position = max(e.position for e in feet.values())
     bad_orientation = max(result.torso_error, *(e.orientation for e in feet.values()))
@@ -194,26 +196,29 @@ def _check_tolerances(result: PoseResult, cfg: PoseConfig, com_target: FloatArra
     feet_text = ", ".join(
         f"{s.value} sole {e.position * 1e3:.2f} mm / {e.orientation:.2e} rad" for s, e in feet.items()
     )
-    raise PoseUnreachable(
+    at_limits = joints_at_limits(model, result.qpos)
+    limits = f"; at their limits: {', '.join(at_limits)}" if at_limits else ""
+    raise StanceUnreachable(
         describe(
             f"pose after {result.iterations} IK iterations: CoM error {result.com_error * 1e3:.2f} mm, {feet_text}, "
-            f"torso {result.torso_error:.2e} rad",
+            f"torso {result.torso_error:.2e} rad{limits}",
             f"CoM {result.com_error:.2e} m, soles {bad_position:.2e} m, orientations {bad_orientation:.2e} rad",
             f"CoM <= {cfg.com_tolerance:g} m, soles <= {cfg.position_tolerance:g} m, "
             f"orientations <= {cfg.orientation_tolerance:g} rad",
             "the CoM or a foot may be out of the legs' reach or past a joint limit; "
-            f"CoM target {com_target.round(4).tolist()}",
+            f"CoM target {com_target.round(4).tolist()}; {robot.summary()}",
         ),
         qpos=result.qpos,
         com_error=result.com_error,
         foot_errors=feet,
+        joints=tuple(j.split(" = ")[0] for j in at_limits),
     )
 
 
 def _sole_tasks(targets: Mapping[Side, tuple[FloatArray, FloatArray]], cost: float) -> list[mink.Task]:
     tasks: list[mink.Task] = []
     for side, (p, q) in targets.items():
-        task = mink.FrameTask(sole_site_name(side), "site", position_cost=cost, orientation_cost=cost)
+        task = mink.FrameTask(contract.sole_site(side), "site", position_cost=cost, orientation_cost=cost)
         task.set_target(mink.SE3.from_rotation_and_translation(mink.SO3(q), p))
         tasks.append(task)
     return tasks
@@ -246,13 +251,14 @@ def _ik_step(
 
 def _errors(
     data: mujoco.MjData,
+    root: int,
     com: FloatArray,
     targets: Mapping[Side, tuple[FloatArray, FloatArray]],
     site_ids: Mapping[Side, int],
     torso_id: int,
     torso_quat: FloatArray,
 ) -> tuple[float, dict[Side, tuple[float, float]], float]:
-    com_error = float(np.linalg.norm(data.subtree_com[1] - com))
+    com_error = float(np.linalg.norm(data.subtree_com[root] - com))
     feet = {}
     for side, (p, q) in targets.items():
         sid = site_ids[side]
@@ -270,6 +276,7 @@ def _angle(xmat: FloatArray, quat: FloatArray) -> float:
 
 def _initial_guess(
     model: mujoco.MjModel,
+    root: int,
     q_stand: FloatArray,
     com: FloatArray,
     targets: Mapping[Side, tuple[FloatArray, FloatArray]],
@@ -284,32 +291,8 @@ def _initial_guess(
     feet_goal = np.mean([p for p, _ in targets.values()], axis=0)
     q = q_stand.copy()
     q[0:2] += feet_goal[:2] - feet_now[:2]
-    q[2] += com[2] - data.subtree_com[1][2]
+    q[2] += com[2] - data.subtree_com[root][2]
     return q
-
-
-def _check_robot_is_body_1(model: mujoco.MjModel) -> None:
-    if (
-        model.nbody <= 1
-        or model.body_jntnum[1] < 1
-        or model.jnt_type[model.body_jntadr[1]] != mujoco.mjtJoint.mjJNT_FREE
-    ):
-        raise PoseError(
-            describe(
-                "model body 1",
-                repr(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, 1)) if model.nbody > 1 else "missing",
-                "the robot's floating base (a body with a free joint)",
-                "mink's ComTask reads data.subtree_com[1]; add terrain and markers after the robot",
-            )
-        )
-
-
-def _id(model: mujoco.MjModel, obj: mujoco.mjtObj, name: str, kind: str) -> int:
-    i = mujoco.mj_name2id(model, obj, name)
-    if i < 0:
-        count = {"site": model.nsite, "body": model.nbody, "keyframe": model.nkey}[kind]
-        raise NameNotFound(kind, name, [mujoco.mj_id2name(model, obj, j) or "" for j in range(count)])
-    return int(i)
 
 
 def _vector(name: str, value: ArrayLike, n: int) -> FloatArray:

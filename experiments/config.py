@@ -1,0 +1,200 @@
+"""A walk's configuration, resolved to everything that decides its result, and the hash of that.
+
+:func:`resolve` turns a :class:`WalkConfig` (a preset or a spec file, overrides, seed, robot,
+noise, controller settings) into the resolved spec and the robot's description, and
+:attr:`Resolved.config` into the plain data that is hashed: the resolved spec (the preset's
+output after the overrides, fitted to the robot), the seed, the terrain noise, the tail, whether
+a video is rendered, the robot's MJCF as MuJoCo reads it (``models.robot_digest``), every
+controller and IK setting, the versions of the packages that change numbers, footplace's code
+(git commit and a hash of the uncommitted diff) and the CPU's SIMD flags (MuJoCo is bitwise
+reproducible only within one instruction set). Two runs with the same :attr:`Resolved.hash`
+give bitwise the same walk (a test holds this), so a finished run with that hash can be reused;
+any other difference means re-running.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import json
+import math
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import planner
+from controllers.ik import IKConfig
+from controllers.wbc import WBCConfig
+from experiments.errors import ConfigError
+from experiments.manifest import cpu_info, git_state, package_versions
+from experiments.records import to_jsonable
+from models.robot import DEFAULT_ROBOT, RobotDescription, load_robot, robot_digest
+from planner.body import Body
+from planner.presets import MAX_SEED, build_preset
+from planner.side import Side
+from planner.spec import apply_overrides, spec_to_dict
+
+RUN_FORMAT = "footplace.run/1"
+TAIL = 0.5  # s simulated after the plan's end (standing still)
+MAX_TAIL = 60.0  # s: a longer tail is refused (the walk's memory is also checked, experiments.budget)
+MAX_NOISE = 0.05  # m, largest heightfield noise standard deviation
+NOISE_CORRELATION = 0.1  # m, smoothing length of the terrain noise
+RESULT_PACKAGES = ("footplace", "numpy", "scipy", "mujoco", "mink", "osqp", "qpsolvers", "daqp")
+BODY_ROUNDING = 6  # decimals (1 um) of the robot's dimensions handed to the presets (the MJCF's
+# precision is 0.1 mm; rounding makes models/biped exactly planner.body.REFERENCE_BODY)
+
+
+@dataclass(frozen=True)
+class WalkConfig:
+    """One walk.
+
+    Attributes:
+        out: the run directory.
+        preset: a preset name, or ``None`` with ``spec_path``.
+        spec_path: a step spec file, or ``None`` with ``preset``.
+        seed: the preset's seed (and of any terrain noise), in [0, 2^63 - 1].
+        overrides: ``KEY=VALUE`` preset parameters or spec paths.
+        robot: the robot: a folder under ``models/`` (or any folder or MJCF file following the
+            naming contract of ``models/README.md``).
+        video: also render ``walk.mp4``.
+        terrain_noise: standard deviation of heightfield noise the planner does not know about, m
+            (0: none), spatially correlated over ``terrain_correlation`` and drawn from ``seed``.
+        terrain_correlation: the noise's smoothing length, m.
+        tail: simulated time after the plan's end, s.
+        controller: the whole-body controller's settings.
+        ik: the offline IK's settings.
+        progress: draw a progress bar on a terminal.
+        force: replace an existing run directory (every file in it is removed first).
+    """
+
+    out: Path
+    preset: str | None = None
+    spec_path: Path | None = None
+    seed: int = 0
+    overrides: Mapping[str, str] = field(default_factory=dict)
+    robot: Path = DEFAULT_ROBOT
+    video: bool = False
+    terrain_noise: float = 0.0
+    terrain_correlation: float = NOISE_CORRELATION
+    tail: float = TAIL
+    controller: WBCConfig = field(default_factory=WBCConfig)
+    ik: IKConfig = field(default_factory=IKConfig)
+    progress: bool = True
+    force: bool = False
+
+    def __post_init__(self) -> None:
+        if (self.preset is None) == (self.spec_path is None):
+            raise ConfigError("give exactly one of --preset NAME or --spec FILE")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or not 0 <= self.seed <= MAX_SEED:
+            raise ConfigError(f"seed: expected an integer in [0, {MAX_SEED}], got {self.seed!r}")
+        if not (math.isfinite(self.tail) and 0 <= self.tail <= MAX_TAIL):
+            raise ConfigError(
+                f"tail: expected a number in [0, {MAX_TAIL:g}] s, got {self.tail!r} "
+                "(simulated standing after the plan ends; experiments.config.MAX_TAIL)"
+            )
+        if not (math.isfinite(self.terrain_noise) and 0 <= self.terrain_noise <= MAX_NOISE):
+            raise ConfigError(f"terrain_noise: expected a number in [0, {MAX_NOISE}] m, got {self.terrain_noise!r}")
+        if not (math.isfinite(self.terrain_correlation) and self.terrain_correlation > 0):
+            raise ConfigError(
+                f"terrain_correlation: expected a number > 0 m, got {self.terrain_correlation!r} (the noise's length)"
+            )
+
+
+@dataclass(frozen=True, eq=False)
+class Resolved:
+    """A walk's configuration resolved (module docstring).
+
+    Attributes:
+        walk: the configuration it was resolved from.
+        spec: the step spec the planner gets.
+        spec_bytes: the spec file's bytes (``None`` for a preset).
+        robot: the robot's description (from its own scene, before the terrain is added).
+        body: the robot's dimensions as the presets and the friction check use them.
+        config: the plain data that is hashed.
+        hash: its SHA-256, hex.
+    """
+
+    walk: WalkConfig
+    spec: planner.GaitSpec
+    spec_bytes: bytes | None
+    robot: RobotDescription
+    body: Body
+    config: Mapping[str, Any]
+    hash: str
+
+
+def body_of(robot: RobotDescription) -> Body:
+    """The robot's dimensions for the presets: its shorter leg and its left sole, rounded to 1 um."""
+    sole = robot.feet[Side.LEFT].sole
+    return Body(
+        leg_length=round(robot.leg_length, BODY_ROUNDING),
+        sole_length=round(sole.length, BODY_ROUNDING),
+        sole_width=round(sole.width, BODY_ROUNDING),
+    )
+
+
+def _raise_problem(p: planner.SpecProblem) -> None:
+    raise planner.SpecError([p])
+
+
+def load_walk_spec(config: WalkConfig, body: Body) -> tuple[planner.GaitSpec, bytes | None]:
+    """The spec of a walk and the spec file's bytes (``None`` for a preset).
+
+    Raises:
+        planner.SpecError: an invalid spec, preset, seed or override.
+    """
+    if config.preset is not None:
+        spec = build_preset(config.preset, seed=config.seed, overrides=dict(config.overrides), body=body)
+        return spec, None
+    assert config.spec_path is not None  # one of the two is set (WalkConfig.__post_init__)
+    spec = planner.load_spec(config.spec_path)
+    if config.overrides:
+        raw = apply_overrides(spec_to_dict(spec), dict(config.overrides), _raise_problem)
+        spec = planner.spec_from_dict(raw, source=str(config.spec_path))
+    return spec, Path(config.spec_path).read_bytes()
+
+
+@functools.cache
+def code_state() -> dict[str, Any]:
+    """Footplace's code (git commit and diff hash), read once per process."""
+    return git_state()
+
+
+def software() -> dict[str, Any]:
+    """What in the software changes a walk's numbers."""
+    versions = package_versions()
+    return {"packages": {k: versions.get(k) for k in RESULT_PACKAGES}, "code": code_state()}
+
+
+def canonical_json(data: Any) -> str:
+    """JSON with sorted keys and no whitespace: equal data, equal text."""
+    return json.dumps(to_jsonable(data), sort_keys=True, separators=(",", ":"), allow_nan=False)
+
+
+def resolve(config: WalkConfig) -> Resolved:
+    """Resolve a walk (module docstring).
+
+    Raises:
+        planner.SpecError: the spec or an override is invalid.
+        models.RobotError: the robot path is bad or the robot breaks the naming contract.
+    """
+    robot = load_robot(config.robot)
+    assert robot.path is not None  # load_robot records the scene it read
+    body = body_of(robot)
+    spec, spec_bytes = load_walk_spec(config, body)
+    resolved: dict[str, Any] = {
+        "format": RUN_FORMAT,
+        "spec": spec_to_dict(spec),
+        "seed": config.seed,
+        "terrain_noise": {"amplitude": config.terrain_noise, "correlation": config.terrain_correlation},
+        "tail": config.tail,
+        "video": config.video,
+        "robot": {"name": robot.name, "digest": robot_digest(robot.path)},
+        "controller": asdict(config.controller),
+        "ik": asdict(config.ik),
+        "software": software(),
+        "cpu_flags": cpu_info()["flags"],
+    }
+    digest = hashlib.sha256(canonical_json(resolved).encode()).hexdigest()
+    return Resolved(config, spec, spec_bytes, robot, body, to_jsonable(resolved), digest)
