@@ -64,11 +64,6 @@ PYRAMID_ROWS = 8  # friction rows per corner: the facets of the inscribed pyrami
 _ROUNDOFF = 1e-15  # |cos|, |sin| below this are the exact zeros of facets along a sole axis
 
 
-def skew(v: FloatArray) -> FloatArray:
-    """[v]x, the matrix with [v]x w = v x w."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-
-
 def wrench_matrix(
     r_site: FloatArray, corners_sole: FloatArray, r_force: FloatArray, out: FloatArray | None = None
 ) -> FloatArray:

@@ -69,11 +69,6 @@ def orientation_error(r_ref: FloatArray, r: FloatArray) -> FloatArray:
     return rotation_log(r_ref @ r.T)
 
 
-def pd_acceleration(a_ref: FloatArray, error: FloatArray, velocity_error: FloatArray, gains: PDGains) -> FloatArray:
-    """a* + Kp e + Kd ė (module docstring)."""
-    return a_ref + gains.kp * error + gains.kd * velocity_error
-
-
 def jacobian_rate_product(j_now: FloatArray, j_prev: FloatArray, qd: FloatArray, dt: float) -> FloatArray:
     r"""J̇ q̇ by a backward difference of the Jacobian between ticks.
 

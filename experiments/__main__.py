@@ -1,4 +1,5 @@
 """``python -m experiments`` lists the experiment commands."""
 
-print("python -m experiments.walk   --preset NAME | --spec FILE --out DIR [--video]")
-print("python -m experiments.bench  (closed-loop timing on the slope preset)")
+print("python -m experiments.walk    --preset NAME | --spec FILE --out DIR [--robot DIR] [--video] [--force]")
+print("python -m experiments.report  --out DIR [--cases ...] [--seeds N] [--ds LIST] [--robot DIR] [--readme FILE]")
+print("python -m experiments.bench   [--preset slope] [--robot DIR]  (closed-loop timing)")

@@ -5,7 +5,9 @@ The log is a mapping of arrays sampled every control tick (see :mod:`experiments
 * ``t`` (n,); ``com_plan``, ``com_sim`` (n, 3), m;
 * per side ``s`` in ``left``/``right``: ``{s}_loaded`` (n,) bool (MuJoCo normal force above the
   load threshold), ``{s}_planned_contact`` (n,) bool, ``{s}_cop`` (n, 3) (NaN when unloaded),
-  ``{s}_slip_speed`` (n,) m/s (tangential speed of the loaded sole), ``{s}_slip_distance`` (n,) m
+  ``{s}_slip_speed`` (n,) m/s (the fastest loaded contact's tangential speed, 0 unless the foot is
+  loaded), ``{s}_skidding`` (n,) bool (loaded in the first 20 ms of a stance: the touchdown skid),
+  ``{s}_skid_distance`` (n,) m (slid during it), ``{s}_slip_distance`` (n,) m
   (accumulated while loaded), ``{s}_friction_use`` (n,) the largest |f_t|/(mu f_n) of its loaded
   contacts and ``{s}_net_friction_use`` (n,) the same for the foot's total force (NaN unless
   the foot carries at least 20 % of the normal load);
@@ -51,6 +53,8 @@ METRIC_KEYS = (
     "slip_events",
     "slip_max_speed",
     "slip_max_distance",
+    "touchdown_skid_max_speed",
+    "touchdown_skid_max_distance",
     "friction_margin_min",
     "friction_margin_p05",
     "friction_margin_min_all_contacts",
@@ -134,6 +138,7 @@ def compute_metrics(
     slip_speed = {s: np.asarray(log[f"{s.value}_slip_speed"], float) for s in sides}
     loaded = {s: np.asarray(log[f"{s.value}_loaded"], bool) for s in sides}
     slipping = {s: np.asarray(log[f"{s.value}_slipping"], bool) for s in sides}
+    skidding = {s: np.asarray(log[f"{s.value}_skidding"], bool) for s in sides}
     margins = np.asarray(log["margins"], float).ravel()
     margins = margins[np.isfinite(margins)]
     margins_all = np.asarray(log["margins_all"], float).ravel()
@@ -184,6 +189,8 @@ def compute_metrics(
         1 for s in per_step if s["apex_time"] is not None and (s["step"] == 0 or s["touchdown_time"] is not None)
     )
     slip_dist = max((float(np.max(log[f"{s.value}_slip_distance"])) for s in sides if n), default=0.0)
+    skid_dist = max((float(np.max(log[f"{s.value}_skid_distance"])) for s in sides if n), default=0.0)
+    sliding = {s: loaded[s] & ~skidding[s] for s in sides}  # loaded after the touchdown skid
     return {
         "fell": bool(fell),
         "failure": None if failure is None else failure.to_json(),
@@ -196,8 +203,14 @@ def compute_metrics(
         "com_error_max": float(np.max(err)) if n else None,
         "landing_error_max": max((td.error for td in touchdowns), default=None),
         "slip_events": sum(count_events(slipping[s]) for s in sides),
-        "slip_max_speed": max((float(np.max(slip_speed[s][loaded[s]])) for s in sides if loaded[s].any()), default=0.0),
+        "slip_max_speed": max(
+            (float(np.max(slip_speed[s][sliding[s]])) for s in sides if sliding[s].any()), default=0.0
+        ),
         "slip_max_distance": slip_dist,
+        "touchdown_skid_max_speed": max(
+            (float(np.max(slip_speed[s][skidding[s]])) for s in sides if skidding[s].any()), default=0.0
+        ),
+        "touchdown_skid_max_distance": skid_dist,
         "friction_margin_min": float(np.min(margins)) if margins.size else None,
         "friction_margin_p05": float(np.percentile(margins, 5)) if margins.size else None,
         # the same over every contact of a loaded foot, including grazing ones under 15 N

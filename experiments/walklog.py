@@ -93,6 +93,8 @@ class TickLog:
                 f"{p}_cop": f(3),
                 f"{p}_slip_speed": f(),
                 f"{p}_slip_distance": f(),
+                f"{p}_skidding": np.zeros(n, dtype=bool),
+                f"{p}_skid_distance": f(),
                 f"{p}_slipping": np.zeros(n, dtype=bool),
                 f"{p}_friction_use": f(),
                 f"{p}_net_friction_use": f(),
@@ -144,8 +146,10 @@ class TickLog:
             a[f"{p}_loaded"][i] = foot.loaded
             a[f"{p}_force"][i] = foot.force
             a[f"{p}_cop"][i] = foot.cop
-            a[f"{p}_slip_speed"][i] = foot.slip_speed if foot.stance else 0.0
-            a[f"{p}_slip_distance"][i] = foot.slip_distance if foot.stance else 0.0
+            a[f"{p}_slip_speed"][i] = foot.slip_speed  # zero unless loaded (sim.measure)
+            a[f"{p}_slip_distance"][i] = foot.slip_distance
+            a[f"{p}_skidding"][i] = foot.skidding
+            a[f"{p}_skid_distance"][i] = foot.skid_distance
             a[f"{p}_slipping"][i] = foot.slipping
             a[f"{p}_friction_use"][i] = 1.0 - foot.min_margin if foot.loaded else math.nan
             a[f"{p}_net_friction_use"][i] = 1.0 - foot.net_margin if carries else math.nan

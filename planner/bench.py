@@ -17,7 +17,7 @@ from planner.presets import build_preset
 from planner.reference import lipm_transition
 from planner.spec import GaitSpec
 
-TARGET_MS = 50.0  # the issue's target for the median plan() time on this machine
+TARGET_MS = 50.0  # ms: the median plan() time on the 25-step inclined preset is held to this on 2 cores
 PAPER_EPSILON = 1e-4  # s, the authors' released code's integration step
 
 

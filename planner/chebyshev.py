@@ -47,11 +47,6 @@ def nodes(a: float, b: float, n: int) -> FloatArray:
     return out
 
 
-def diff_matrix(a: float, b: float, n: int) -> FloatArray:
-    """Differentiation matrix d/du on the nodes of :func:`nodes`."""
-    return _reference(n)[1] * (2.0 / (b - a))
-
-
 @lru_cache(maxsize=32)
 def _integration_reference(n: int) -> FloatArray:
     """Spectral integration on [-1, 1]: S @ f = F at the nodes, F' = f collocated at nodes 1..n

@@ -6,7 +6,6 @@ Times are seconds from the plan's start (standing at rest). Arrays are read-only
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -332,8 +331,3 @@ def quat4(a: Any) -> Quat:
     """A tuple of four floats (w, x, y, z)."""
     w, x, y, z = (float(v) for v in a)
     return (w, x, y, z)
-
-
-def finite_or_none(v: float) -> float | None:
-    """``v`` if finite, else ``None`` (JSON has no NaN)."""
-    return v if math.isfinite(v) else None

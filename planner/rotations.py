@@ -80,13 +80,3 @@ def relative_rotation_vector(q0: FloatArray, q1: FloatArray) -> FloatArray:
         return np.zeros(3)
     axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]]) / (2.0 * np.sin(angle))
     return axis * angle
-
-
-def quat_from_rotation_vector(v: FloatArray) -> FloatArray:
-    """Quaternions (w, x, y, z) of rotation vectors ``v`` (..., 3)."""
-    v = np.asarray(v, dtype=float)
-    angle = np.linalg.norm(v, axis=-1, keepdims=True)
-    half = 0.5 * angle
-    with np.errstate(invalid="ignore", divide="ignore"):
-        k = np.where(angle > 0, np.sin(half) / np.where(angle > 0, angle, 1.0), 0.5)
-    return np.concatenate([np.cos(half), k * v], axis=-1)

@@ -731,11 +731,36 @@ def load_spec(path: str | Path) -> GaitSpec:
 # Writing
 
 
+_ULPS = 4  # neighbours of math.degrees(a) tried each way for one that converts back exactly
+
+
+def degrees_exact(a: float) -> float:
+    """Degrees ``d`` of an angle ``a`` [rad] with ``math.radians(d) == a`` where one exists near
+    ``math.degrees(a)`` (the shortest such decimal first), so that writing a spec and reading it
+    back gives bitwise the same radians (``math.degrees`` alone does not: radians(3.0) comes back
+    1 ulp off).
+    """
+    d = math.degrees(a)
+    for digits in (6, 9, 12, 15):
+        c = round(d, digits)
+        if math.radians(c) == a:
+            return c
+    up = down = d
+    for _ in range(_ULPS):
+        up, down = math.nextafter(up, math.inf), math.nextafter(down, -math.inf)
+        for c in (up, down):
+            if math.radians(c) == a:
+                return c
+    return d
+
+
 def spec_to_dict(spec: GaitSpec) -> dict[str, Any]:
-    """The spec as a plain mapping in file units (degrees), suitable for TOML/JSON round trips."""
+    """The spec as a plain mapping in file units (degrees), suitable for TOML/JSON round trips
+    (:func:`spec_from_dict` of it is equal to ``spec``, bitwise).
+    """
 
     def deg(a: float | None) -> float | None:
-        return None if a is None else math.degrees(a)
+        return None if a is None else degrees_exact(a)
 
     def stance(s: StanceSpec) -> dict[str, Any]:
         return _drop_none({"foot_x": s.foot_x, "foot_y": s.foot_y, "duration": s.duration, "hold": s.hold})
@@ -764,8 +789,8 @@ def spec_to_dict(spec: GaitSpec) -> dict[str, Any]:
             {
                 "centre": list(b.centre),
                 "size": list(b.size),
-                "roll_deg": math.degrees(b.roll),
-                "pitch_deg": math.degrees(b.pitch),
+                "roll_deg": degrees_exact(b.roll),
+                "pitch_deg": degrees_exact(b.pitch),
             }
             for b in spec.terrain
         ]

@@ -16,16 +16,25 @@ Definitions (world frame W, forces that the terrain applies to the foot):
   effective coefficient of the pair after MuJoCo's priority/max mixing; 1 is a purely normal
   force, 0 the cone's surface. The foot's ``net_margin`` applies it to the foot's total force
   split along the force-weighted mean contact normal.
-- Slip: the tangential velocity of each contact point fixed on the foot relative to the terrain
-  (from the elliptic-cone constraint velocity ``efc_vel``, which MuJoCo computes in the contact
-  frame; from ``data.cvel`` for other cones); per foot, the mean over its contacts is integrated
-  into ``slip_displacement`` during a stance and reset when the stance ends. A stance is the foot
-  loaded, or loaded less than ``stance_hold`` ago: a sliding soft contact hops (measured: a 35 kg
-  sole sliding down 30 deg at mu = 0.3 had no contact in 60-68 % of its steps, on a plane as on
-  the heightfield), and the slip must not restart at every hop. Between hops (and for up to
-  ``stance_hold`` after a lift-off) the sole centre's velocity in the sole plane stands in for the
-  contact points'. A slip event is the fastest contact point above ``slip_speed`` for at least
-  ``slip_duration`` in stance (with equal defaults a lift-off alone cannot make one).
+- Slip is measured on loaded contacts only: the tangential velocity of each contact point fixed on
+  the foot relative to the terrain (from the elliptic-cone constraint velocity ``efc_vel``, which
+  MuJoCo computes in the contact frame; from ``data.cvel`` for other cones). While the foot is
+  loaded, its ``slip_speed`` is the fastest of its contacts carrying at least ``contact_load``
+  (the most loaded one when none does) and its ``slip_velocity`` the normal-force-weighted mean;
+  an unloaded foot has no slip (an unloading sole's rocking or lift-off is not slip).
+- A stance is the foot loaded, or loaded less than ``stance_hold`` ago: a sliding soft contact
+  hops (measured: a 35 kg sole sliding down 30 deg at mu = 0.3 had no contact in 60-68 % of its
+  steps), so an unloaded tick inside a stance does not end it. What the sole centre moves in its
+  plane during such a gap is kept aside and added to the slip only if the foot is loaded again
+  within ``stance_hold`` (a hop); when the stance ends instead, it was the lift-off, and it is
+  dropped.
+- The first ``skid_window`` of a stance is the touchdown: a landing sole skids for a few
+  milliseconds on its first load (measured on flat walks: up to 0.21 m/s, below 10 mm/s within
+  6 ms, about 0.6 mm). There the slip velocity is integrated into ``skid_displacement`` and the
+  foot is ``skidding``; after it, into ``slip_displacement``. Both reset when the stance ends.
+- A slip event: ``slip_speed`` above ``slip_speed`` on the loaded ticks of a stance for at least
+  ``slip_duration`` (unloaded hops pause the count). With the defaults a touchdown skid longer
+  than the skid window is a slip; the measured skids last 6 ms.
 
 Creep (soft contacts never stick exactly), measured by ``python -m sim creep`` on every preset
 with mujoco 4.0.1 and the biped's contact options (elliptic cones, impratio 10, solref 0.004):
@@ -35,8 +44,8 @@ with mujoco 4.0.1 and the biped's contact options (elliptic cones, impratio 10, 
   :mod:`sim.hold`: 0.10 mm/s on the tilted presets (at most 0.12 mm/s in the first 0.5 s),
   0.16-0.21 mm slid in 2 s; nothing measurable on flat ground.
 
-The default slip-event threshold, 1 cm/s for 20 ms while in stance (with lipm's 15 N load
-threshold, as ``../shared/notes/reliability.md`` recommends), is 80x the largest creep.
+The default slip-event threshold, 1 cm/s for 20 ms of loaded stance (with lipm's 15 N load
+threshold, a common choice in walking-controller logs), is 80x the largest creep.
 
 Cost (``python -m sim bench``, 2 vCPU): 70-75 us median per :meth:`Meter.sample` (p99 140-220 us)
 with 13-16 contacts, against 26-28 us per ``mj_step`` on the same heightfield scenes. Numpy
@@ -67,14 +76,16 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 LOAD_THRESHOLD = 15.0  # [N] a foot with more normal force is loaded (lipm's MIN_DSP_FZ)
+CONTACT_LOAD = 15.0  # [N] a contact carrying this much is loaded (the friction margins' threshold)
 SLIP_SPEED = 0.01  # [m/s] slip-event speed, >10x the measured creep (module docstring)
-SLIP_DURATION = 0.02  # [s] the speed must stay above SLIP_SPEED this long
+SLIP_DURATION = 0.02  # [s] the speed must stay above SLIP_SPEED this long (loaded ticks)
 STANCE_HOLD = 0.02  # [s] unloads shorter than this do not end a stance (sliding contacts hop)
+SKID_WINDOW = 0.02  # [s] the start of a stance whose slip is the touchdown skid (measured skids: 6 ms)
 MIN_NORMAL_FORCE = 1e-6  # [N] contacts with less normal force have no defined cone margin
 _NO_SIDE = -1
 _SIDES = tuple(Side)
 _XYZ = np.arange(3)
-_PACKED = 15  # per-contact columns: force (3), slip velocity (3), p x f (3), f_n n (3), f_n, mu f_n, 1
+_PACKED = 15  # per-contact columns: force (3), f_n x slip velocity (3), p x f (3), f_n n (3), f_n, mu f_n, 1
 _ZERO3 = np.zeros(3)
 _ZERO3.setflags(write=False)
 _NAN3 = np.full(3, np.nan)
@@ -87,18 +98,22 @@ class MeterConfig:
 
     Attributes:
         load_threshold: normal force above which a foot counts as loaded, in [N].
+        contact_load: normal force above which a contact's velocity counts as the foot's slip, in [N].
         slip_speed: contact-point tangential speed that counts as slipping, in [m/s].
-        slip_duration: how long it must last to be a slip event, in [s].
+        slip_duration: how long it must last (loaded) to be a slip event, in [s].
         stance_hold: a stance survives unloads shorter than this, in [s].
+        skid_window: the start of a stance whose slip is the touchdown skid, in [s].
     """
 
     load_threshold: float = LOAD_THRESHOLD
+    contact_load: float = CONTACT_LOAD
     slip_speed: float = SLIP_SPEED
     slip_duration: float = SLIP_DURATION
     stance_hold: float = STANCE_HOLD
+    skid_window: float = SKID_WINDOW
 
     def __post_init__(self) -> None:
-        for name in ("load_threshold", "slip_speed", "slip_duration", "stance_hold"):
+        for name in ("load_threshold", "contact_load", "slip_speed", "slip_duration", "stance_hold", "skid_window"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise SimError(describe(f"MeterConfig.{name}", v, "a finite number >= 0"))
@@ -142,15 +157,18 @@ class FootMeasurement:
         normal_force: force along the sole normal, in [N].
         cop: (3,) centre of pressure on the sole plane, in [m]; NaN when not loaded.
         loaded: normal force above the load threshold.
-        stance: loaded now or less than ``stance_hold`` ago (slip is tracked while in stance).
+        stance: loaded now or less than ``stance_hold`` ago.
+        stance_age: time since the stance began, in [s] (0 out of stance).
         contacts: number of contacts.
         min_margin: smallest cone margin over the foot's contacts (NaN without contacts).
         net_margin: cone margin of the total force (NaN when not loaded).
-        slip_velocity: (3,) mean tangential contact-point velocity, in [m/s] (in stance without
-            contacts, between the hops of a sliding sole: the sole centre's velocity in its plane).
-        slip_speed: largest tangential contact-point speed, in [m/s].
-        slip_displacement: (3,) integral of ``slip_velocity`` since the stance began, in [m].
-        slipping: slip event in progress (``slip_speed`` above threshold long enough, in stance).
+        slip_velocity: (3,) normal-force-weighted mean tangential velocity of the contacts, in
+            [m/s]; zero when the foot is not loaded.
+        slip_speed: the fastest loaded contact's tangential speed, in [m/s]; zero when not loaded.
+        skidding: loaded within the skid window of its stance (its slip is the touchdown skid).
+        skid_displacement: (3,) integral of ``slip_velocity`` over the skid window, in [m].
+        slip_displacement: (3,) integral of ``slip_velocity`` since the skid window, in [m].
+        slipping: slip event in progress (module docstring).
         slip_events: slip events counted since the meter was reset.
     """
 
@@ -160,11 +178,14 @@ class FootMeasurement:
     cop: FloatArray
     loaded: bool
     stance: bool
+    stance_age: float
     contacts: int
     min_margin: float
     net_margin: float
     slip_velocity: FloatArray
     slip_speed: float
+    skidding: bool
+    skid_displacement: FloatArray
     slip_displacement: FloatArray
     slipping: bool
     slip_events: int
@@ -173,6 +194,11 @@ class FootMeasurement:
     def slip_distance(self) -> float:
         """Length of ``slip_displacement``, in [m]."""
         return float(np.linalg.norm(self.slip_displacement))
+
+    @property
+    def skid_distance(self) -> float:
+        """Length of ``skid_displacement``, in [m]."""
+        return float(np.linalg.norm(self.skid_displacement))
 
 
 @dataclass(frozen=True)
@@ -229,12 +255,12 @@ class Meter:
         self._row_side = np.array([_SIDES.index(s) for s in self._sides], dtype=np.int64)
         self._row_ids = np.arange(len(self._sides))[:, None]
         self._sites = np.array([self.feet[s].site for s in self._sides], dtype=np.int64)
-        self._site_body = np.asarray(model.site_bodyid[self._sites], dtype=np.int64)
         self._ground = np.asarray(model.body_weldid[model.geom_bodyid] == 0)
         self._elliptic = model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
         # every contact has condim 3 when every geom has it and no <pair> overrides it
         self._all_condim3 = model.npair == 0 and bool(np.all(model.geom_condim == 3))  # noqa: PLR2004
         self._rootid = np.asarray(model.body_rootid, dtype=np.int64)
+        self._site_body = np.asarray(model.site_bodyid[self._sites], dtype=np.int64)
         self._geom_body = np.asarray(model.geom_bodyid, dtype=np.int64)
         self.reset()
 
@@ -247,20 +273,22 @@ class Meter:
         """Forget the slip integrals, event timers and counters."""
         self._last_time: float | None = None
         self._displacement = {s: _ZERO3 for s in self.feet}
+        self._skid = {s: _ZERO3 for s in self.feet}
         self._above = dict.fromkeys(self.feet, 0.0)
         self._events = dict.fromkeys(self.feet, 0)
         self._slipping = dict.fromkeys(self.feet, False)
         self._in_stance = dict.fromkeys(self.feet, False)
         self._unloaded = dict.fromkeys(self.feet, 0.0)
+        self._age = dict.fromkeys(self.feet, 0.0)
+        self._pending = {s: _ZERO3 for s in self.feet}  # sole-centre motion of an unloaded gap
 
-    def _site_slip(self, data: mujoco.MjData, r: int, normal: tuple[float, float, float]) -> tuple[FloatArray, float]:
-        """Velocity of foot ``r``'s sole site in its sole plane, in [m/s], and its magnitude."""
+    def _site_slip(self, data: mujoco.MjData, r: int, normal: tuple[float, float, float]) -> FloatArray:
+        """Velocity of foot ``r``'s sole site in its sole plane, in [m/s]."""
         body = self._site_body[r]
         cvel = data.cvel[body]
         arm = data.site_xpos[self._sites[r]] - data.subtree_com[self._rootid[body]]
         v = cvel[3:] + _cross(cvel[None, :3], arm[None, :])[0]
-        v = v - (v @ normal) * np.asarray(normal)
-        return v, float(np.sqrt(v @ v))
+        return v - (v @ normal) * np.asarray(normal)
 
     def sample(self, data: mujoco.MjData) -> Measurement:
         """Measure the current data (see the module docstring for when to call it)."""
@@ -274,9 +302,13 @@ class Meter:
         sums = ((rows[None, :] == self._row_ids).astype(float) @ packed).tolist()
         speed2 = np.einsum("ij,ij->i", c.slip_velocity, c.slip_velocity).tolist()
         nf = len(self._sides)
-        max_speed2, min_margin = [0.0] * nf, [math.inf] * nf
-        for r, v2, mg in zip(rows.tolist(), speed2, c.margin.tolist(), strict=True):
-            max_speed2[r] = max(max_speed2[r], v2)
+        max_speed2, min_margin = [-1.0] * nf, [math.inf] * nf
+        heaviest, heaviest_speed2 = [0.0] * nf, [0.0] * nf  # the most loaded contact, if none is loaded
+        for r, v2, mg, fn in zip(rows.tolist(), speed2, c.margin.tolist(), c.normal_force.tolist(), strict=True):
+            if fn >= cfg.contact_load:
+                max_speed2[r] = max(max_speed2[r], v2)
+            if fn > heaviest[r]:
+                heaviest[r], heaviest_speed2[r] = fn, v2
             min_margin[r] = min(min_margin[r], mg)  # keeps the first argument for a NaN
         rot = data.site_xmat[self._sites].tolist()
         sites = data.site_xpos[self._sites].tolist()
@@ -306,19 +338,32 @@ class Meter:
             # stance: loaded, or loaded until less than stance_hold ago (a sliding soft contact
             # hops, so its load flickers; the slip must not restart at every hop)
             stance = loaded or (self._in_stance[side] and self._unloaded[side] < cfg.stance_hold)
-            slip_speed = math.sqrt(max_speed2[r])
-            if count:
-                slip = np.array((vx, vy, vz)) / count
-            elif stance:  # between hops: the sole centre's velocity in the sole plane
-                slip, slip_speed = self._site_slip(data, r, (r02, r12, r22))
+            age = self._age[side] + dt if stance and self._in_stance[side] else 0.0
+            if loaded and fn_sum > 0:  # slip of the loaded contacts only
+                slip = np.array((vx, vy, vz)) / fn_sum
+                best = max_speed2[r] if max_speed2[r] >= 0 else heaviest_speed2[r]
+                slip_speed = math.sqrt(best)
             else:
-                slip = _ZERO3
-            displacement = self._displacement[side] + slip * dt if stance else _ZERO3
-            self._in_stance[side] = stance
-            self._displacement[side] = displacement
-            fast = stance and slip_speed > cfg.slip_speed
-            self._above[side] = self._above[side] + dt if fast else 0.0
-            slipping = fast and self._above[side] >= cfg.slip_duration
+                slip, slip_speed = _ZERO3, 0.0
+            skidding = loaded and age <= cfg.skid_window
+            skid = self._skid[side] + slip * dt if stance and skidding else (self._skid[side] if stance else _ZERO3)
+            pending = self._pending[side]
+            if not stance:
+                displacement, pending = _ZERO3, _ZERO3  # an unloaded gap that ended the stance: a lift-off
+            elif loaded:
+                displacement = self._displacement[side] + pending + (_ZERO3 if skidding else slip * dt)
+                pending = _ZERO3  # the gap was a hop
+            else:
+                displacement = self._displacement[side]
+                pending = pending + self._site_slip(data, r, (r02, r12, r22)) * dt
+            self._pending[side] = pending
+            self._in_stance[side], self._age[side] = stance, age
+            self._displacement[side], self._skid[side] = displacement, skid
+            if not stance or (loaded and slip_speed <= cfg.slip_speed):
+                self._above[side] = 0.0
+            elif loaded:  # fast and loaded; an unloaded hop inside the stance pauses the count
+                self._above[side] += dt
+            slipping = stance and self._above[side] >= cfg.slip_duration and (loaded or self._slipping[side])
             if slipping and not self._slipping[side]:
                 self._events[side] += 1
             self._slipping[side] = slipping
@@ -329,11 +374,14 @@ class Meter:
                 cop=cop,
                 loaded=loaded,
                 stance=stance,
+                stance_age=age,
                 contacts=int(count),
                 min_margin=min_margin[r] if min_margin[r] != math.inf else math.nan,
                 net_margin=net_margin,
                 slip_velocity=slip,
                 slip_speed=slip_speed,
+                skidding=skidding,
+                skid_displacement=skid,
                 slip_displacement=displacement,
                 slipping=slipping,
                 slip_events=self._events[side],
@@ -378,6 +426,8 @@ class Meter:
         world = packed[:, 0:6].reshape(k, 2, 3)
         np.matmul(local, frame, out=world)  # force on the foot, slip velocity of the foot
         fn = local[:, 0, 0]
+        slip_velocity = world[:, 1].copy()
+        packed[:, 3:6] *= fn[:, None]  # summed per foot: the normal-force-weighted mean velocity
         np.einsum("ijk,nj,nk->ni", _LEVI_CIVITA, pos, world[:, 0], out=packed[:, 6:9])  # p x f
         np.multiply(frame[:, 0, :], fn[:, None], out=packed[:, 9:12])
         mu = con.friction[:, 0] if idx is None else con.friction[idx, 0]
@@ -397,7 +447,7 @@ class Meter:
             tangential_force=ft,
             friction=mu,
             margin=margin,
-            slip_velocity=world[:, 1],
+            slip_velocity=slip_velocity,
         )
         return result, rows, packed, n - k
 

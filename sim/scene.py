@@ -325,15 +325,35 @@ def sphere_clearance(model: mujoco.MjModel, data: mujoco.MjData, geom: int, terr
     return best
 
 
+LIFT_ITERATIONS = 5  # corrections of the lift from MuJoCo's own contact depths
+LIFT_TOLERANCE = 1e-7  # [m] the deepest sole contact within this of the rest penetration
+
+
 def _lift_onto(model: mujoco.MjModel, data: mujoco.MjData, robot: RobotDescription, terrain_geom: int) -> None:
-    """Move the robot vertically so that the sole sphere with the least clearance above the terrain
-    (:func:`sphere_clearance`) sinks by the rest penetration: the noise, unknown to the planner,
-    moved the terrain under the soles.
+    """Move the robot vertically so that its deepest sole contact sinks by the rest penetration:
+    the noise, unknown to the planner, moved the terrain under the soles.
+
+    The rays of :func:`sphere_clearance` sample the terrain under each sphere, so they cannot
+    overestimate the sinking; the lift is then corrected from the deepest penetration MuJoCo finds
+    (along its contact normal, so divided by the normal's vertical part), a few times.
     """
-    clearance = [sphere_clearance(model, data, g, terrain_geom) for foot in robot.feet.values() for g in foot.geoms]
+    soles = {g for foot in robot.feet.values() for g in foot.geoms}
+    clearance = [sphere_clearance(model, data, g, terrain_geom) for g in soles]
     finite = [c for c in clearance if math.isfinite(c)]
-    if finite:
-        data.qpos[robot.root_qpos + 2] -= min(finite) + REST_PENETRATION
+    if not finite:
+        return
+    z = robot.root_qpos + 2
+    data.qpos[z] -= min(finite) + REST_PENETRATION
+    mujoco.mj_forward(model, data)
+    for _ in range(LIFT_ITERATIONS):
+        deepest, normal_z = 0.0, 1.0
+        for i in range(data.ncon):
+            con = data.contact[i]
+            if (int(con.geom[0]) in soles or int(con.geom[1]) in soles) and -con.dist > deepest:
+                deepest, normal_z = -float(con.dist), abs(float(con.frame[2]))
+        if deepest == 0.0 or abs(deepest - REST_PENETRATION) < LIFT_TOLERANCE:
+            return
+        data.qpos[z] += (deepest - REST_PENETRATION) / max(normal_z, 0.5)
         mujoco.mj_forward(model, data)
 
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import planner
 import sim  # noqa: F401  (sets MUJOCO_GL=egl for headless rendering before any test module imports mujoco)
 from planner.spec import GaitSpec, spec_from_dict
 
@@ -46,8 +45,3 @@ def lipm_spec(
         **extra,
     }
     return spec_from_dict(raw)
-
-
-@pytest.fixture
-def flat_plan() -> planner.Plan:
-    return planner.plan(lipm_spec(n=6, blend=0.1, ds=0.25))

@@ -14,6 +14,7 @@ from controllers.qp_backend import SparseQP
 from experiments import walk as walk_module
 from experiments.metrics import METRIC_KEYS, Touchdown, compute_metrics, count_events
 from experiments.walk import WalkConfig, main, run_walk
+from experiments.walklog import load_log
 from planner.presets import PresetParams, build_preset
 from planner.side import Side
 
@@ -45,12 +46,19 @@ def _synthetic_log(plan: planner.Plan) -> dict[str, np.ndarray]:
         log[f"{p}_cop"] = tr.feet[s].position + np.array([0.02, 0.0, 0.0])
         log[f"{p}_slip_speed"] = np.zeros(n)
         log[f"{p}_slip_distance"] = np.zeros(n)
+        log[f"{p}_skidding"] = np.zeros(n, dtype=bool)
+        log[f"{p}_skid_distance"] = np.zeros(n)
         log[f"{p}_slipping"] = np.zeros(n, dtype=bool)
         log[f"{p}_friction_use"] = np.full(n, 0.5)
         log[f"{p}_net_friction_use"] = np.full(n, 0.4)
     log["left_slipping"][100:130] = True
     log["left_slipping"][400:420] = True
     log["left_slip_speed"][100:130] = 0.05
+    # a touchdown skid: fast, but in the first ticks of a stance
+    land = int(np.flatnonzero(np.diff(tr.feet[Side.RIGHT].contact.astype(int)) == 1)[0]) + 1
+    log["right_skidding"][land : land + 5] = True
+    log["right_slip_speed"][land : land + 5] = 0.2
+    log["right_skid_distance"][land : land + 5] = np.linspace(0.0002, 0.0006, 5)
     return log
 
 
@@ -72,7 +80,9 @@ def test_metrics_of_a_synthetic_log_are_what_was_put_in():
     assert set(METRIC_KEYS) <= set(m)
     assert m["com_error_rms"] == pytest.approx(0.01) and m["com_error_max"] == pytest.approx(0.01)
     assert m["landing_error_max"] == pytest.approx(0.005)
-    assert m["slip_events"] == 2 and m["slip_max_speed"] == pytest.approx(0.05)
+    assert m["slip_events"] == 2 and m["slip_max_speed"] == pytest.approx(0.05)  # the skid is not slip
+    assert m["touchdown_skid_max_speed"] == pytest.approx(0.2)
+    assert m["touchdown_skid_max_distance"] == pytest.approx(0.0006)
     assert m["friction_margin_min"] == pytest.approx(0.1)
     assert m["friction_margin_min_all_contacts"] == pytest.approx(0.0)
     assert m["friction_margin_p05"] == pytest.approx(np.percentile(log["margins"], 5))  # over every contact sample
@@ -175,8 +185,9 @@ def test_a_controller_failure_mid_walk_is_a_failed_run_with_partial_records(
     assert "qp_failure" in events and "controller_failure" in events
 
 
-def test_a_plan_needing_more_friction_than_the_terrain_has_is_not_a_silent_success(tmp_path: Path):
-    # the flat walk needs mu ~ 0.24 in its multi-contact phases (python -m planner check)
+def test_a_plan_needing_more_friction_than_the_terrain_has_slips_and_then_falls(tmp_path: Path):
+    # the flat walk needs mu ~ 0.24 in its multi-contact phases (python -m planner check); on
+    # mu = 0.1 a foot slips (a slip event), the robot falls, and the run is a failure that says so
     result = run_walk(
         WalkConfig(
             out=tmp_path / "ice",
@@ -186,8 +197,15 @@ def test_a_plan_needing_more_friction_than_the_terrain_has_is_not_a_silent_succe
         )
     )
     m = result.metrics
-    assert result.status == "failed" or m["slip_events"] > 0
-    assert not (m["failure"] is None and m["slip_events"] == 0)
+    assert result.status == "failed" and m["failure"]["kind"] == "fell" and m["fell"] is True
+    assert m["slip_events"] >= 1
+    slipping = [e for e in (tmp_path / "ice" / "events.jsonl").read_text().splitlines() if '"fell"' in e]
+    assert slipping, "the fall is in the event log"
+    log = load_log(tmp_path / "ice")
+    first_slip = min(
+        float(log["t"][np.argmax(log[f"{s}_slipping"])]) for s in ("left", "right") if log[f"{s}_slipping"].any()
+    )
+    assert first_slip < m["failure"]["time"]  # it slipped first
 
 
 def test_bad_arguments_exit_2_without_traceback(tmp_path: Path, capsys: pytest.CaptureFixture[str]):

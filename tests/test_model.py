@@ -104,7 +104,9 @@ def test_required_bodies_sites_and_keyframe_exist(biped: mujoco.MjModel) -> None
         biped.body(body)
     for site in ("left_sole", "right_sole", "imu", "pelvis"):
         biped.site(site)
-    assert biped.key("stand").id >= 0
+    stand = biped.key("stand")  # raises KeyError when missing
+    np.testing.assert_array_equal(stand.qpos[3:7], [1.0, 0.0, 0.0, 0.0])  # the pelvis upright
+    assert stand.ctrl.shape == (biped.nu,) and np.any(stand.ctrl != 0)  # its static torques
     assert biped.joint("root").type == mujoco.mjtJoint.mjJNT_FREE
 
 
@@ -178,9 +180,8 @@ def test_model_folder_follows_the_menagerie_contract(robot: Path) -> None:
     assert "4.0.1" in readme
 
 
-def test_total_mass_is_human_scale(biped: mujoco.MjModel) -> None:
+def test_total_mass_is_the_papers_subjects(biped: mujoco.MjModel) -> None:
     total = biped.body_subtreemass[1]
-    assert 60.0 <= total <= 75.0
     assert total == pytest.approx(70.0, abs=1e-9)
     assert np.all(biped.body_mass[1:] > 0.5)
 

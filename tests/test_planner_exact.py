@@ -12,7 +12,7 @@ from scipy.integrate import solve_ivp
 import planner
 from planner.bench import transition_errors
 from tests.conftest import lipm_spec
-from tests.tolerances import EXACT, REQUIRED
+from tests.tolerances import EXACT
 
 G = 9.81
 
@@ -64,7 +64,7 @@ def test_lateral_footholds_and_timing_match_the_closed_form():
 
 
 def test_rolled_footholds_use_the_cop_height_at_the_searched_lateral_position():
-    spec = planner.plan(lipm_spec(n=2)).spec  # placeholder to reuse the helper
+    spec = lipm_spec(n=2)
     raw = planner.spec_to_dict(spec)
     for k, s in enumerate(raw["steps"]):
         s["roll_deg"] = 10.0 if k % 2 else -10.0
@@ -81,7 +81,6 @@ def test_rolled_footholds_use_the_cop_height_at_the_searched_lateral_position():
 def test_sharp_inclined_preset_transitions_are_exact_to_the_required_precision():
     p = planner.plan(planner.presets.build_preset("inclined", seed=2, overrides={"surface_blend": "0"}))
     ex, ev = transition_errors(p)
-    assert ex < REQUIRED and ev < REQUIRED
     assert ex < EXACT and ev < EXACT
 
 
@@ -140,8 +139,7 @@ def test_lateral_motion_on_blended_surface_agrees_with_an_independent_solve():
     i0 = round(s0.apex_time / tr.dt)
     i1 = round(s1.apex_time / tr.dt)
     t = tr.t[i0 : i1 + 1]
-    x, xd = tr.com[i0 : i1 + 1, 0], tr.com_velocity[i0 : i1 + 1, 0]
-    del xd
+    x = tr.com[i0 : i1 + 1, 0]
     t_s = p.transitions[0].time
 
     def f(tt, s):

@@ -98,3 +98,48 @@ def test_seeds_of_a_deterministic_preset_are_reported_as_one_terrain() -> None:
     assert distinct_terrains(CASE_NAMES["inclined_rolls"], 5, noise=0.0) == 5  # random rolls per seed
     assert seed_note(5, 5, 1) == "5 of 5 (1 terrain)"
     assert seed_note(3, 5, 5) == "3 of 5"
+
+
+def test_a_run_is_reused_only_when_its_configuration_hash_is_the_same(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "report"
+    args = ["--out", str(out), "--cases", "mocap_board", "--seeds", "1", "--ds", "0.25", "--jobs", "1"]
+    run = out / "runs" / Run(CASE_NAMES["mocap_board"], 0, 0.25).name
+    assert main(args) == 0
+    assert "0 of 1 runs reused" in capsys.readouterr().out
+    first = json.loads((run / "manifest.json").read_text())["config_hash"]
+    assert main(args) == 0
+    assert "1 of 1 runs reused" in capsys.readouterr().out
+    assert "1 of 1 runs were reused from earlier invocations" in (out / "report.md").read_text()
+    # another noise level is another walk: re-run, never reported as the old one
+    assert main([*args, "--terrain-noise", "0.001"]) == 0
+    assert "0 of 1 runs reused" in capsys.readouterr().out
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["config_hash"] != first and manifest["config"]["resolved"]["terrain_noise"]["amplitude"] == 0.001
+    assert "heightfield noise unknown to the planner: 1 mm" in (out / "report.md").read_text()
+
+
+def test_the_report_reads_finished_runs_only_and_reports_a_partial_video(tmp_path: Path) -> None:
+    from experiments.report import Layout, Options, terrain_table, write_report
+    from sim.render import VideoWriter
+
+    root = tmp_path / "runs"
+    case = CASE_NAMES["concave"]
+    done, cut = root / Run(case, 0, 0.25).name, root / Run(case, 1, 0.25).name
+    for d, status in ((done, "failed"), (cut, "interrupted")):
+        d.mkdir(parents=True)
+        (d / "status.json").write_text(json.dumps({"status": status}))
+        failure = {"kind": "fell", "message": "fell: torso tilted", "time": 2.0, "step": 3}
+        failure |= {"quantity": "torso tilt", "value": 0.8, "limit": 0.785, "joints": []}
+        (d / "metrics.json").write_text(json.dumps({"fell": True, "failure": failure, "steps_planned": 10}))
+    with VideoWriter(done / "walk.partial.mp4") as video:  # what a run that raised leaves
+        for _ in range(3):
+            video.append(np.zeros((16, 16, 3), dtype=np.uint8))
+    assert (done / "walk.partial.mp4").is_file() and not (done / "walk.mp4").exists()
+    layout = Layout(root, (case,), 2, (0.25,), Options())
+    _, summary = terrain_table(layout, case)
+    assert summary["runs"] == 1  # the interrupted run is not counted, as a failure or at all
+    assert summary["reasons"] == ["fell at step 3 (torso tilt 0.8, limit 0.785)"]
+    report = tmp_path / "report"
+    write_report(layout, report)
+    text = (report / "report.md").read_text()
+    assert "Video (partial: the run ended early)" in text and "No video" not in text

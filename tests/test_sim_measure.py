@@ -165,3 +165,47 @@ def test_the_com_velocity_is_the_derivative_of_the_com():
         assert fd == pytest.approx(b.com_velocity, abs=2e-3 * np.abs(b.com_velocity).max() + 1e-6)
         speeds.append(np.linalg.norm(b.com_velocity))
     assert max(speeds) > 0.01
+
+
+def _probe_on_flat_ground():
+    return _probe_on_board(Board(-2.0, 2.0, -1.0, 1.0, (0.0, 0.0, 0.0)), 1.0)
+
+
+def test_a_lift_off_is_not_slip_however_fast_the_sole_moves():
+    # the sole rests loaded, then leaves the ground moving sideways at 0.5 m/s with no load: the old
+    # meter let the sole centre's velocity stand in for the contacts' through the stance hold and
+    # counted that as slip
+    model, data, meter = _probe_on_flat_ground()
+    for _ in range(200):
+        mujoco.mj_step(model, data)
+        meter.sample(data)
+    data.qpos[2] += 0.01  # off the ground: no contact
+    data.qvel[:3] = [0.5, 0.0, 0.2]
+    mujoco.mj_forward(model, data)
+    worst_distance, worst_speed = 0.0, 0.0
+    for _ in range(40):  # longer than the stance hold
+        mujoco.mj_step(model, data)
+        foot = meter.sample(data).feet[Side.LEFT]
+        worst_distance = max(worst_distance, foot.slip_distance)
+        worst_speed = max(worst_speed, foot.slip_speed)
+    assert not foot.stance and foot.slip_events == 0
+    assert worst_speed == 0.0 and worst_distance < 1e-5  # the creep of the resting phase only
+
+
+def test_a_landing_skid_is_the_touchdown_skid_not_slip():
+    model, data, meter = _probe_on_flat_ground()
+    data.qpos[2] = 0.002  # 2 mm above the ground, moving forward: it lands sliding
+    data.qvel[:3] = [0.15, 0.0, -0.3]
+    mujoco.mj_forward(model, data)
+    skid_speed, skid_distance, slip_distance, events = 0.0, 0.0, 0.0, 0
+    for _ in range(300):
+        mujoco.mj_step(model, data)
+        foot = meter.sample(data).feet[Side.LEFT]
+        if foot.skidding:
+            skid_speed = max(skid_speed, foot.slip_speed)
+        skid_distance = max(skid_distance, foot.skid_distance)
+        slip_distance = max(slip_distance, foot.slip_distance)
+        events = foot.slip_events
+    assert skid_speed > 0.05  # it landed sliding
+    assert skid_distance > 1e-4 and slip_distance < 0.2 * skid_distance
+    assert events == 0  # stopped within the skid window (mu = 1 stops 0.15 m/s in ~15 ms)

@@ -3,9 +3,7 @@
 # m and m/s: closed-form phase curves and Brent's method to 1e-14 m; the quadratic of the
 # reference loses a few digits to cancellation
 EXACT = 1e-9
-# the requirement for the default integrator against the exact solution
-REQUIRED = 1e-6
-# quintic end conditions (Eqs. 19-23), the figure
+# quintic end conditions (Eqs. 19-23): position, velocity and acceleration met to round-off
 QUINTIC = 1e-9
 # spectral blend arcs against a DOP853 solve at rtol 1e-13
 SPECTRAL = 1e-10
