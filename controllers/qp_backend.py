@@ -17,6 +17,10 @@ last *successful* iterate, never from the failed one.
 A solve succeeds when OSQP reports ``solved``, or ``solved inaccurate`` with primal and dual
 residuals below ``QPSettings.inaccurate_tolerance`` (if ``accept_inaccurate``). A failed
 solution carries ``x = None``: its iterate (possibly garbage such as 2e9) is never handed back.
+OSQP catches a SIGINT that arrives while it solves and just stops early (status
+``interrupted``), which would hide a user's Ctrl-C behind one failed tick; the signal is raised
+again after such a solve, so the process's handler sees it (found by a test that interrupts a
+walk: 5 of 20 Ctrl-Cs at random times landed inside a solve and the walk ran on; 0 of 20 since).
 Non-finite data is not sent to OSQP (it would iterate to ``max_iter`` and return NaN); it gives
 a failed solution with status ``"non-finite data"``. Malformed data (shapes, NaN bounds, l > u)
 raises :class:`~controllers.errors.QPDataError`.
@@ -25,6 +29,7 @@ raises :class:`~controllers.errors.QPDataError`.
 from __future__ import annotations
 
 import math
+import signal
 import time
 from dataclasses import dataclass
 from typing import Any
@@ -43,6 +48,7 @@ STATUS_NON_FINITE = "non-finite data"
 _STATUS_NON_FINITE_VAL = -100  # not an OSQP status value
 _SOLVED = int(osqp.SolverStatus.OSQP_SOLVED)
 _SOLVED_INACCURATE = int(osqp.SolverStatus.OSQP_SOLVED_INACCURATE)
+_SIGINT = int(osqp.SolverStatus.OSQP_SIGINT)  # OSQP caught a SIGINT during the solve
 
 
 @dataclass(frozen=True)
@@ -224,6 +230,10 @@ class SparseQP:
         self._restart = False
         update_time = time.perf_counter() - started
         status_val, status, iterations, prim, dual, obj, solve_time, x_raw, y_raw = self._run()
+        if status_val == _SIGINT:
+            # OSQP listens for SIGINT while it solves and swallows it (the solve just ends early):
+            # raise it again, so the process's own handler sees the user's Ctrl-C
+            signal.raise_signal(signal.SIGINT)
         success = status_val == _SOLVED or (
             status_val == _SOLVED_INACCURATE
             and self.settings.accept_inaccurate

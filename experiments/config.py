@@ -6,8 +6,9 @@ noise, controller settings) into the resolved spec and the robot's description, 
 output after the overrides, fitted to the robot), the seed, the terrain noise, the tail, whether
 a video is rendered, the robot's MJCF as MuJoCo reads it (``models.robot_digest``), every
 controller and IK setting, the versions of the packages that change numbers, footplace's code
-(git commit and a hash of the uncommitted diff) and the CPU's SIMD flags (MuJoCo is bitwise
-reproducible only within one instruction set). Two runs with the same :attr:`Resolved.hash`
+(a hash of the source of its five packages: a change to the docs or the tests reuses runs, a
+change to the code does not) and the CPU's SIMD flags (MuJoCo is bitwise reproducible only within
+one instruction set). Two runs with the same :attr:`Resolved.hash`
 give bitwise the same walk (a test holds this), so a finished run with that hash can be reused;
 any other difference means re-running.
 """
@@ -27,7 +28,7 @@ import planner
 from controllers.ik import IKConfig
 from controllers.wbc import WBCConfig
 from experiments.errors import ConfigError
-from experiments.manifest import cpu_info, git_state, package_versions
+from experiments.manifest import cpu_info, package_versions
 from experiments.records import to_jsonable
 from models.robot import DEFAULT_ROBOT, RobotDescription, load_robot, robot_digest
 from planner.body import Body
@@ -41,6 +42,8 @@ MAX_TAIL = 60.0  # s: a longer tail is refused (the walk's memory is also checke
 MAX_NOISE = 0.05  # m, largest heightfield noise standard deviation
 NOISE_CORRELATION = 0.1  # m, smoothing length of the terrain noise
 RESULT_PACKAGES = ("footplace", "numpy", "scipy", "mujoco", "mink", "osqp", "qpsolvers", "daqp")
+CODE_PACKAGES = ("planner", "models", "sim", "controllers", "experiments")
+_REPO = Path(__file__).resolve().parent.parent
 BODY_ROUNDING = 6  # decimals (1 um) of the robot's dimensions handed to the presets (the MJCF's
 # precision is 0.1 mm; rounding makes models/biped exactly planner.body.REFERENCE_BODY)
 
@@ -156,15 +159,21 @@ def load_walk_spec(config: WalkConfig, body: Body) -> tuple[planner.GaitSpec, by
 
 
 @functools.cache
-def code_state() -> dict[str, Any]:
-    """Footplace's code (git commit and diff hash), read once per process."""
-    return git_state()
+def code_digest() -> str:
+    """SHA-256 of footplace's source (every ``.py`` of its packages, by relative path), read once
+    per process.
+    """
+    digest = hashlib.sha256()
+    for package in CODE_PACKAGES:
+        for path in sorted((_REPO / package).rglob("*.py")):
+            digest.update(str(path.relative_to(_REPO)).encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 def software() -> dict[str, Any]:
     """What in the software changes a walk's numbers."""
     versions = package_versions()
-    return {"packages": {k: versions.get(k) for k in RESULT_PACKAGES}, "code": code_state()}
+    return {"packages": {k: versions.get(k) for k in RESULT_PACKAGES}, "code": code_digest()}
 
 
 def canonical_json(data: Any) -> str:

@@ -291,3 +291,25 @@ def test_a_walk_is_bitwise_deterministic(tmp_path: Path) -> None:
     for k in log_a.keys() - TIMING:
         assert np.array_equal(log_a[k], log_b[k], equal_nan=True), k
     assert {k: v for k, v in m_a.items() if k not in WALL} == {k: v for k, v in m_b.items() if k not in WALL}
+
+
+def test_the_code_digest_follows_the_source_and_not_the_docs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import shutil
+
+    from experiments import config
+
+    for package in config.CODE_PACKAGES:
+        shutil.copytree(REPO / package, tmp_path / package, ignore=shutil.ignore_patterns("__pycache__", "*.xml"))
+    monkeypatch.setattr(config, "_REPO", tmp_path)
+    config.code_digest.cache_clear()
+    try:
+        before = config.code_digest()
+        (tmp_path / "models" / "README.md").write_text("edited docs")
+        config.code_digest.cache_clear()
+        assert config.code_digest() == before
+        spec = tmp_path / "planner" / "spec.py"
+        spec.write_text(spec.read_text() + "\n# a change\n")
+        config.code_digest.cache_clear()
+        assert config.code_digest() != before
+    finally:
+        config.code_digest.cache_clear()
