@@ -39,6 +39,7 @@ from controllers.schedule import ContactSchedule, FootPhase, ScheduleConfig
 from controllers.tasks import PDGains, jacobian_rate_product, orientation_error
 from models.contract import FREE_DOFS
 from models.robot import RobotDescription, describe_robot
+from planner.body import REFERENCE_BODY
 from planner.plan import Plan
 from planner.rotations import matrix_from_quat
 from planner.side import Side
@@ -57,7 +58,7 @@ _STRUCTURAL = 1e-12  # |entry| below which a constant matrix entry is structural
 
 
 REFERENCE_WEIGHT = 70.0 * 9.81  # [N] models/biped's weight, for which the weights below were chosen
-REFERENCE_LEG = 0.97  # [m] its leg length, hip to sole
+REFERENCE_LEG = REFERENCE_BODY.leg_length  # [m] its leg length, hip to sole
 LEG_ROUNDING = 6  # decimals (1 um) of the leg length in the moment scale (makes models/biped's exactly 1)
 
 

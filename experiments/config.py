@@ -6,8 +6,9 @@ noise, controller settings) into the resolved spec and the robot's description, 
 output after the overrides, fitted to the robot), the seed, the terrain noise, the tail, whether
 a video is rendered, the robot's MJCF as MuJoCo reads it (``models.robot_digest``), every
 controller and IK setting, the versions of the packages that change numbers, footplace's code
-(a hash of the source of its five packages: a change to the docs or the tests reuses runs, a
-change to the code does not) and the CPU's SIMD flags (MuJoCo is bitwise reproducible only within
+(a hash of the source of its five packages, less the report's, matrix's and benchmark's own
+modules: a change to the docs, the tests or the report's tables reuses runs, a change to the
+walk's code does not) and the CPU's SIMD flags (MuJoCo is bitwise reproducible only within
 one instruction set). Two runs with the same :attr:`Resolved.hash`
 give bitwise the same walk (a test holds this), so a finished run with that hash can be reused;
 any other difference means re-running.
@@ -43,6 +44,8 @@ MAX_NOISE = 0.05  # m, largest heightfield noise standard deviation
 NOISE_CORRELATION = 0.1  # m, smoothing length of the terrain noise
 RESULT_PACKAGES = ("footplace", "numpy", "scipy", "mujoco", "mink", "osqp", "qpsolvers", "daqp")
 CODE_PACKAGES = ("planner", "models", "sim", "controllers", "experiments")
+NOT_WALK_CODE = ("experiments/report.py", "experiments/matrix.py", "experiments/bench.py", "experiments/exits.py")
+# the report's tables, the run matrix, the benchmark and the exit messages do not change a walk
 _REPO = Path(__file__).resolve().parent.parent
 BODY_ROUNDING = 6  # decimals (1 um) of the robot's dimensions handed to the presets (the MJCF's
 # precision is 0.1 mm; rounding makes models/biped exactly planner.body.REFERENCE_BODY)
@@ -166,6 +169,8 @@ def code_digest() -> str:
     digest = hashlib.sha256()
     for package in CODE_PACKAGES:
         for path in sorted((_REPO / package).rglob("*.py")):
+            if str(path.relative_to(_REPO)) in NOT_WALK_CODE:
+                continue
             digest.update(str(path.relative_to(_REPO)).encode() + b"\0" + path.read_bytes() + b"\0")
     return digest.hexdigest()
 

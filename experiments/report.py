@@ -459,8 +459,9 @@ def ds_table(layout: Layout, case: Case) -> list[str]:
 
 def friction_rows(layout: Layout, case: Case) -> list[tuple[PhaseCheck, float | None]] | None:
     """Per phase: the planner's least-mu prediction (with the robot's sole) and MuJoCo's measured
-    demand (seed 0, main ds): the largest |F_t|/F_n of a loaded foot's total force; ``None`` when
-    the run never started.
+    demand (seed 0, main ds): the largest |F_t|/F_n of a loaded foot's total force, in single
+    support of the stance foot only (the lifting foot's last milliseconds, where it slides as it
+    unloads, are not what the point-mass prediction is about); ``None`` when the run never started.
     """
     rd = layout.reader
     r = Run(case, 0, layout.main_ds)
@@ -474,12 +475,13 @@ def friction_rows(layout: Layout, case: Case) -> list[tuple[PhaseCheck, float | 
     log = rd.log(r)
     if log is not None:
         t = log["t"]
-        net = np.fmax(log["left_net_friction_use"], log["right_net_friction_use"]) * mu
+        use = {side: log[f"{side}_net_friction_use"] * mu for side in ("left", "right")}
     else:  # the run ended before simulating (e.g. an unreachable plan): prediction only
-        t, net = np.zeros(0), np.zeros(0)
+        t, use = np.zeros(0), {side: np.zeros(0) for side in ("left", "right")}
     rows = []
     for c in check_plan(plan, **kwargs):
         sel = (t >= c.start) & (t <= c.end)
+        net = use[plan.steps[c.step].foot.value] if c.kind == "single" else np.fmax(use["left"], use["right"])
         rows.append((c, float(np.nanmax(net[sel])) if np.any(sel) and np.isfinite(net[sel]).any() else None))
     return rows
 
@@ -491,6 +493,7 @@ def feasibility_table(layout: Layout, case: Case) -> list[str]:
         return ["(no run)"]
     lines = [
         "| phase | step | t (s) | predicted least mu | measured max \\|F_t\\|/F_n of a loaded foot's total force "
+        "(the stance foot's in single support) "
         "| measured / predicted | available mu | prediction |",
         "|---|---|---|---|---|---|---|---|",
     ]

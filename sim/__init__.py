@@ -1,6 +1,6 @@
-"""footplace simulation layer: heightfield terrain, scene composition, a guarded simulator,
-per-step measurement and offscreen rendering on MuJoCo. The robot's facts (ids, sole, stance
-solver) come from :mod:`models`.
+"""footplace simulation layer: terrain (exact solids, or a heightfield with noise), scene
+composition, a guarded simulator, per-step measurement and offscreen rendering on MuJoCo. The
+robot's facts (ids, sole, stance solver) come from :mod:`models`.
 
 Importing :mod:`sim` sets ``MUJOCO_GL=egl`` when there is no display and ``MUJOCO_GL`` is unset,
 because MuJoCo picks its OpenGL backend once, when ``mujoco`` is first imported. Import ``sim``

@@ -1,4 +1,12 @@
-"""Rasterise the planner's terrain function into a MuJoCo heightfield.
+"""The planner's terrain function as MuJoCo geometry: exact solids, or a heightfield.
+
+:func:`solids` (the default of :func:`sim.scene.build_scene`) builds one convex prism per board,
+its top the board's plane and its sides vertical, and flat prisms of ground over the rest of the
+extent: planes are exact (to the float32 of MuJoCo's mesh vertices) and risers are vertical steps.
+:func:`rasterize` builds a heightfield, which is what terrain noise unknown to the planner needs;
+on planar boards its triangle edges give a sole sphere resting near one a second contact with a
+tilted normal (see :mod:`sim.scene`), so it is not used without noise. The rest of this docstring
+is about the heightfield.
 
 The grid's vertices lie on multiples of the cell size in world x and y, and each vertex holds the
 planner's :meth:`planner.terrain.Terrain.height` there. MuJoCo interpolates linearly over two

@@ -92,3 +92,22 @@ def test_the_planner_imports_no_mujoco():
     code = "import sys, planner, planner.cli, planner.plots, planner.presets; print('mujoco' in sys.modules)"
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert proc.stdout.strip() == "False"
+
+
+def test_the_readme_exit_code_table_is_the_one_every_command_uses() -> None:
+    from planner import exitcodes
+
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    table = readme.split("<!-- exit-codes -->", 1)[1].split("\n\n", 1)[0]
+    codes = {int(line.split("|")[1]) for line in table.splitlines() if line.startswith("| ") and line[2].isdigit()}
+    constants = {v for k, v in vars(exitcodes).items() if k.isupper() and isinstance(v, int)}
+    assert codes == constants == {0, 1, 2, 3, 4, 70, 130}
+
+
+def test_check_says_what_the_point_mass_model_leaves_out(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    spec = tmp_path / "flat.toml"
+    assert main(["preset", "flat", "--set", "n_steps=3", "--out", str(spec)]) == 0
+    capsys.readouterr()
+    assert main(["check", str(spec)]) == 0
+    out = capsys.readouterr().out
+    assert "swing leg's momentum" in out and "touchdown impact" in out and "0.7 mu" in out

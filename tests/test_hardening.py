@@ -313,3 +313,40 @@ def test_the_code_digest_follows_the_source_and_not_the_docs(tmp_path: Path, mon
         assert config.code_digest() != before
     finally:
         config.code_digest.cache_clear()
+
+
+def test_the_second_biped_walks_from_the_command_line(tmp_path: Path) -> None:
+    out = tmp_path / "small"
+    assert main([*TINY, "--robot", str(REPO / "models" / "biped_160"), "--out", str(out)]) == 0
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["robot"]["name"] == "biped_160" and manifest["robot_mass"] == pytest.approx(55.0)
+    assert manifest["body"]["leg_length"] == pytest.approx(0.848)
+    # the preset was fitted to it: 0.3 m steps scaled by 0.848 / 0.97
+    steps = manifest["config"]["spec"]["steps"]
+    assert steps[1]["x"] - steps[0]["x"] == pytest.approx(0.3 * 0.848 / 0.97)
+
+
+def test_a_robot_breaking_the_contract_is_refused_with_exit_2(tmp_path: Path, capsys) -> None:
+    import shutil
+
+    robot = tmp_path / "robot"
+    shutil.copytree(REPO / "models" / "biped", robot)
+    xml = robot / "biped.xml"
+    xml.write_text(xml.read_text().replace('body name="torso"', 'body name="chest"'))
+    assert main([*TINY, "--robot", str(robot), "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert "torso" in err and "chest" in err and "Traceback" not in err
+    assert not (tmp_path / "run").exists()
+
+
+def test_the_planner_cli_writes_ordinary_permissions(tmp_path: Path) -> None:
+    from planner.cli import main as planner_main
+
+    umask = os.umask(0)
+    os.umask(umask)
+    spec, plan = tmp_path / "flat.toml", tmp_path / "plan.json"
+    assert planner_main(["preset", "flat", "--set", "n_steps=2", "--out", str(spec)]) == 0
+    assert planner_main(["plan", str(spec), "--out", str(plan)]) == 0
+    for path in (spec, plan):
+        assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["flat.toml", "plan.json"]

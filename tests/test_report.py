@@ -143,3 +143,30 @@ def test_the_report_reads_finished_runs_only_and_reports_a_partial_video(tmp_pat
     write_report(layout, report)
     text = (report / "report.md").read_text()
     assert "Video (partial: the run ended early)" in text and "No video" not in text
+
+
+def test_the_friction_table_puts_the_measured_demand_next_to_the_prediction_and_their_ratio(tmp_path: Path) -> None:
+    from experiments.report import Layout, Options, feasibility_table
+    from planner.feasibility import check_plan
+    from planner.spec import spec_to_dict
+
+    case = CASE_NAMES["concave"]
+    spec = build_preset("flat", overrides={"n_steps": "3"})
+    plan = planner.plan(spec)
+    run = tmp_path / "runs" / Run(case, 0, 0.25).name
+    run.mkdir(parents=True)
+    (run / "status.json").write_text(json.dumps({"status": "done"}))
+    (run / "metrics.json").write_text(json.dumps({"failure": None}))
+    (run / "manifest.json").write_text(
+        json.dumps({"config": {"spec": spec_to_dict(spec)}, "body": {"sole": [0.24, 0.1]}})
+    )
+    t = np.asarray(plan.trajectory.t)
+    use = np.full(t.size, 0.3)  # a measured |F_t|/F_n of 0.3 mu everywhere
+    np.savez(run / "log.npz", t=t, left_net_friction_use=use, right_net_friction_use=use)
+    lines = feasibility_table(Layout(tmp_path / "runs", (case,), 1, (0.25,), Options()), case)
+    assert "measured / predicted" in lines[0]
+    checks = check_plan(plan)
+    for line, c in zip(lines[2:], checks, strict=True):
+        cells = [x.strip() for x in line.split("|")[1:-1]]
+        assert float(cells[4]) == pytest.approx(0.3)
+        assert float(cells[5]) == pytest.approx(0.3 / c.mu_required, rel=1e-2)
