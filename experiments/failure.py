@@ -19,6 +19,7 @@ from planner.errors import PlanError
 from sim.errors import RiserTooClose, SimError, SimulationDiverged, TerrainError
 
 MESSAGE_CHARS = 90  # a short reason falls back to this much of the message
+LABELS = {"com": "CoM"}  # quantities as a table writes them
 
 
 class FailureKind(enum.StrEnum):
@@ -65,7 +66,8 @@ class Failure:
         at = f" at step {self.step}" if self.step is not None else (f" at t = {self.time:.2f} s" if self.time else "")
         if self.kind is FailureKind.UNREACHABLE:
             joints = f": {', '.join(self.joints)} at its limit" if self.joints else ""
-            return f"IK out of reach{at}{joints} ({self.quantity} missed)"
+            quantity = LABELS.get(self.quantity or "", self.quantity)
+            return f"IK out of reach{at}{joints} ({quantity} missed)"
         if self.kind is FailureKind.FELL:
             return f"fell{at} ({self.quantity} {self.value:.3g}, limit {self.limit:.3g})"
         if self.kind is FailureKind.STANCE:

@@ -55,6 +55,14 @@ HIP_SEPARATION = 0.18 / REFERENCE_HEIGHT  # guessed, inside Winter's 0.191 H bit
 TORSO_ORIGIN_ABOVE_PELVIS = 0.12 / REFERENCE_HEIGHT  # guessed, matters only for the imu site
 
 
+def _leg_segment(mass: float, length: float, k: float, k_long: float) -> Segment:
+    """A thigh or shank hanging from its proximal joint: CoM ``LEG_COM`` of the length below it,
+    radius of gyration ``k`` of the length about both transverse axes and ``k_long`` about its own.
+    """
+    transverse = mass * (k * length) ** 2
+    return Segment(mass, (0.0, 0.0, -LEG_COM * length), (transverse, transverse, mass * (k_long * length) ** 2))
+
+
 def _box(mass: float, a: float, b: float, c: float) -> tuple[float, float, float]:
     """Principal inertia of a solid box with edges a (x), b (y), c (z), in [kg m^2]."""
     return (mass * (b * b + c * c) / 12, mass * (a * a + c * c) / 12, mass * (a * a + b * b) / 12)
@@ -129,24 +137,8 @@ def derive(height: float, mass: float) -> Anthropometry:
     h, m = height, mass
     l_thigh, l_shank, ankle = THIGH_LENGTH * h, SHANK_LENGTH * h, ANKLE_HEIGHT * h
     sole_l, sole_w = SOLE_LENGTH * h, SOLE_WIDTH * h
-    thigh = Segment(
-        THIGH_MASS * m,
-        (0.0, 0.0, -LEG_COM * l_thigh),
-        (
-            THIGH_MASS * m * (THIGH_K * l_thigh) ** 2,
-            THIGH_MASS * m * (THIGH_K * l_thigh) ** 2,
-            THIGH_MASS * m * (THIGH_K_LONG * l_thigh) ** 2,
-        ),
-    )
-    shank = Segment(
-        SHANK_MASS * m,
-        (0.0, 0.0, -LEG_COM * l_shank),
-        (
-            SHANK_MASS * m * (SHANK_K * l_shank) ** 2,
-            SHANK_MASS * m * (SHANK_K * l_shank) ** 2,
-            SHANK_MASS * m * (SHANK_K_LONG * l_shank) ** 2,
-        ),
-    )
+    thigh = _leg_segment(THIGH_MASS * m, l_thigh, THIGH_K, THIGH_K_LONG)
+    shank = _leg_segment(SHANK_MASS * m, l_shank, SHANK_K, SHANK_K_LONG)
     ahead = SOLE_CENTRE_AHEAD_OF_ANKLE * h
     foot_mass = FOOT_MASS * m
     foot = Segment(foot_mass, (ahead, 0.0, -ankle / 2), _box(foot_mass, sole_l, sole_w, ankle))

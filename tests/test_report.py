@@ -42,6 +42,7 @@ def test_report_runs_the_matrix_once_and_writes_the_report_and_readme_section(tm
     assert "## mocap_board" in report and "Failures (exactly why)" in report and "predicted least mu" in report
     text = readme.read_text()
     assert "old" not in text and "mocap_board | 0 of 1" in text and text.endswith("tail\n")
+    assert "IK out of reach at step 0: left_knee at its limit (CoM missed)" in text  # from the typed record
     # a second call re-runs nothing (failed runs are deterministic)
     assert main(["--out", str(out), "--cases", "mocap_board", "--seeds", "1"]) == 0
     assert "3 of 3 runs reused (same configuration hash); running 0" in capsys.readouterr().out
