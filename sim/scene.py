@@ -416,8 +416,3 @@ def _check_contacts(
                     "the footholds' heights or tilts disagree with the terrain",
                 )
             )
-
-
-def foot_targets(plan: Plan) -> Mapping[Side, tuple[Vec3, Quat]]:
-    """The start stance's sole poses: the start foot and the first step's foot."""
-    return _start_targets(plan)[1]
