@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 import signal
 import subprocess
+import sys
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -175,8 +176,6 @@ def run_jobs(
 
 def walk_command(args: Sequence[str]) -> tuple[str, ...]:
     """``python -m experiments.walk ARGS`` with this interpreter."""
-    import sys  # noqa: PLC0415
-
     return (sys.executable, "-m", "experiments.walk", *args)
 
 

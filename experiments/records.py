@@ -4,6 +4,7 @@ written atomically with ordinary permissions (:mod:`planner.atomic`).
 
 from __future__ import annotations
 
+import enum
 import json
 import math
 from pathlib import Path
@@ -30,9 +31,8 @@ def to_jsonable(obj: Any) -> Any:
         return None
     if isinstance(obj, Path):
         return str(obj)
-    value = getattr(obj, "value", None)
-    if value is not None and type(obj).__module__ != "builtins" and isinstance(value, str | int):
-        return value  # an Enum member
+    if isinstance(obj, enum.Enum):
+        return to_jsonable(obj.value)
     return obj
 
 
