@@ -59,6 +59,7 @@ from experiments.records import write_json
 from experiments.rundir import Interrupted, RunDir, RunStatus, interruptible, new_run_id
 from experiments.walklog import EventDetector, TickLog, finish_log
 from models.errors import RobotError
+from models.robot import DEFAULT_ROBOT
 from planner import exitcodes
 from planner.atomic import write_text
 from planner.budget import samples
@@ -127,18 +128,17 @@ def fall(scene: Scene, data: mujoco.MjData) -> Failure | None:
     """Why the robot counts as fallen (pelvis too low above its lower sole, or torso tilted), or None."""
     robot = scene.robot
     t = float(data.time)
-    step = step_at(scene.plan, t)[0]
     base = min(float(data.site_xpos[foot.site][2]) for foot in robot.feet.values())
     height = float(data.qpos[robot.root_qpos + 2]) - base
     limit = FALL_HEIGHT_SHARE * robot.leg_length
     if height < limit:
         message = f"fell: pelvis {height:.3f} m above the lower sole at t = {t:.3f} s (limit {limit:.3f} m)"
-        return Failure(FailureKind.FELL, message, t, step, "pelvis height", height, limit)
+        return Failure(FailureKind.FELL, message, t, step_at(scene.plan, t)[0], "pelvis height", height, limit)
     z_axis_z = float(data.xmat[robot.torso_body][8])  # world z of the torso's z axis (row-major R[2, 2])
     tilt = math.acos(max(-1.0, min(1.0, z_axis_z)))
     if tilt > FALL_TILT:
         message = f"fell: torso tilted {math.degrees(tilt):.1f} deg at t = {t:.3f} s (limit {FALL_TILT_DEG:.0f} deg)"
-        return Failure(FailureKind.FELL, message, t, step, "torso tilt", tilt, FALL_TILT)
+        return Failure(FailureKind.FELL, message, t, step_at(scene.plan, t)[0], "torso tilt", tilt, FALL_TILT)
     return None
 
 
@@ -202,9 +202,10 @@ class _Loop:
 
 
 def _simulate(
-    resolved: Resolved, plan: planner.Plan, run: RunDir, loop: _Loop, manifest: dict[str, Any]
+    resolved: Resolved, plan: planner.Plan, run: RunDir, loop: _Loop, manifest: dict[str, Any], n_ticks: int
 ) -> Failure | None:
-    """Scene, IK, controller and the tick loop; returns the failure that ended the walk, if any.
+    """Scene, IK, controller and the tick loop (``n_ticks`` of them, as the memory check counted);
+    returns the failure that ended the walk, if any.
 
     Raises:
         Interrupted: SIGINT or SIGTERM (what was recorded so far stays in ``loop``).
@@ -227,7 +228,6 @@ def _simulate(
     simulator = Simulator(scene)
     meter = Meter.for_scene(scene)
     dt = scene.model.opt.timestep
-    n_ticks = math.ceil((plan.duration + walk.tail) / dt)
     loop.log = log = TickLog(n_ticks, plan)
     loop.detector = detector = EventDetector(plan)
     sites = {s: foot.site for s, foot in robot.feet.items()}
@@ -356,8 +356,11 @@ def run_walk(config: WalkConfig) -> WalkResult:
     wall0 = time.perf_counter()
     resolved = resolve(config)
     plan, plan_error = _plan(resolved)
+    n_ticks = 0
     if plan is not None:
-        check_walk_size(samples(plan.duration, plan.spec.dt), plan.duration, config.tail, resolved.robot.timestep)
+        n_ticks = check_walk_size(
+            samples(plan.duration, plan.spec.dt), plan.duration, config.tail, resolved.robot.timestep
+        )
     run_id = new_run_id()
     run = RunDir(config.out, run_id, force=config.force)
     run.set_status(RunStatus.RUNNING, config_hash=resolved.hash)
@@ -376,7 +379,7 @@ def run_walk(config: WalkConfig) -> WalkResult:
             assert plan is not None
             write_text(run.file("plan.json"), plan.to_json())
             with interruptible():
-                failure = _simulate(resolved, plan, run, loop, manifest)
+                failure = _simulate(resolved, plan, run, loop, manifest, n_ticks)
     except Interrupted as exc:
         status, interrupted = RunStatus.INTERRUPTED, str(exc)
         t = float(loop.log.arrays["t"][loop.log.n - 1]) if loop.log is not None and loop.log.n else None
@@ -405,7 +408,13 @@ def build_parser() -> argparse.ArgumentParser:
     src.add_argument("--spec", help="a step spec file (TOML or JSON)")
     p.add_argument("--seed", type=int, default=0, help="the preset's and the terrain noise's seed, >= 0")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="preset parameter or spec field")
-    p.add_argument("--robot", default=None, metavar="PATH", help="robot folder or scene XML (default models/biped)")
+    p.add_argument(
+        "--robot",
+        type=Path,
+        default=DEFAULT_ROBOT,
+        metavar="PATH",
+        help="robot folder or scene XML (default models/biped)",
+    )
     p.add_argument("--out", required=True, help="run directory (new or empty)")
     p.add_argument("--force", action="store_true", help="replace a run already in --out (its files are removed)")
     p.add_argument("--video", action="store_true", help="render walk.mp4 (offscreen)")
@@ -455,7 +464,6 @@ def config_from_args(args: argparse.Namespace) -> WalkConfig:
         planner.SpecError: a malformed ``--set``.
         experiments.errors.ConfigError: a value out of range.
     """
-    extra: dict[str, Any] = {} if args.robot is None else {"robot": Path(args.robot)}
     return WalkConfig(
         out=Path(args.out),
         preset=args.preset,
@@ -468,7 +476,7 @@ def config_from_args(args: argparse.Namespace) -> WalkConfig:
         tail=args.tail,
         progress=not args.no_progress,
         force=args.force,
-        **extra,
+        robot=args.robot,
     )
 
 
