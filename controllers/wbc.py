@@ -40,7 +40,7 @@ from controllers.tasks import PDGains, jacobian_rate_product, orientation_error
 from models.contract import FREE_DOFS
 from models.robot import RobotDescription, describe_robot
 from planner.body import REFERENCE_BODY
-from planner.plan import Plan
+from planner.plan import ContactMode, Plan
 from planner.rotations import matrix_from_quat
 from planner.side import Side
 
@@ -392,6 +392,16 @@ class WholeBodyController:
             )
         if not np.allclose(jt.t, tr.t):
             raise InvalidPlan("joint trajectory time grid differs from the plan's; hint: run solve_plan(model, plan)")
+        for side, foot in tr.feet.items():
+            rolling = np.flatnonzero((foot.mode == ContactMode.TOE) | (foot.mode == ContactMode.HEEL))
+            if len(rolling):
+                k = int(rolling[0])
+                raise InvalidPlan(
+                    f"plan {plan.spec.name!r} rolls the {side.value} sole about its "
+                    f"{ContactMode(int(foot.mode[k])).label} edge from t = {tr.t[k]:.3f} s (heel-to-toe, "
+                    "planner.rolling); the whole-body QP tracks flat soles only so far; hint: "
+                    "--set reach.rolling=false keeps the feet flat"
+                )
 
     def _prepare_problem(self) -> None:
         m, robot = self.model, self.robot

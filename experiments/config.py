@@ -25,6 +25,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 import planner
 from controllers.ik import IKConfig
 from controllers.wbc import WBCConfig
@@ -133,10 +135,22 @@ class Resolved:
 def body_of(robot: RobotDescription) -> Body:
     """The robot's dimensions for the presets: its shorter leg and its left sole, rounded to 1 um."""
     sole = robot.feet[Side.LEFT].sole
+    leg = robot.legs[Side.LEFT]
+    ankle = robot.joint_range[robot.joint_names.index(f"{Side.LEFT.value}_ankle_pitch")]
     return Body(
         leg_length=round(robot.leg_length, BODY_ROUNDING),
         sole_length=round(sole.length, BODY_ROUNDING),
         sole_width=round(sole.width, BODY_ROUNDING),
+        thigh=round(leg.thigh, BODY_ROUNDING),
+        shank=round(leg.shank, BODY_ROUNDING),
+        ankle_height=round(leg.ankle_height, BODY_ROUNDING),
+        ankle_x=round(leg.ankle_forward, BODY_ROUNDING),
+        toe=round(float(np.mean(sole.toe[:, 0])), BODY_ROUNDING),
+        heel=round(-float(np.mean(sole.heel[:, 0])), BODY_ROUNDING),
+        hip_width=round(abs(float(leg.hip[1])), BODY_ROUNDING),
+        com_above_hip=round(robot.straight_com_height - leg.length, BODY_ROUNDING),
+        dorsiflexion=round(-float(ankle[0]), BODY_ROUNDING),
+        plantarflexion=round(float(ankle[1]), BODY_ROUNDING),
     )
 
 

@@ -123,12 +123,15 @@ class LegGeometry:
         shank: knee to ankle-pitch joint centre.
         ankle_height: ankle-pitch joint centre above the sole plane.
         hip: (3,) the hip-pitch joint centre relative to the root body's origin (pelvis frame).
+        ankle_forward: ankle-pitch joint centre ahead of the sole centre along the sole's x
+            (< 0: behind it).
     """
 
     thigh: float
     shank: float
     ankle_height: float
     hip: FloatArray
+    ankle_forward: float
 
     @property
     def length(self) -> float:
@@ -445,6 +448,7 @@ def _leg(model: mujoco.MjModel, data: mujoco.MjData, side: Side, foot: FootDescr
         shank=float(np.linalg.norm(ankle - knee)),
         ankle_height=float((ankle - data.site_xpos[foot.site]) @ normal),
         hip=_frozen(r_root.T @ (hip - data.xpos[root])),
+        ankle_forward=float((ankle - data.site_xpos[foot.site]) @ data.site_xmat[foot.site].reshape(3, 3)[:, 0]),
     )
 
 

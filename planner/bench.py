@@ -52,7 +52,9 @@ def _time(spec: GaitSpec, repeats: int) -> tuple[list[float], Plan]:
 
 def run_bench(repeats: int = 21, paper: bool = True) -> None:
     """Run and print the benchmark."""
-    spec = build_preset("inclined", seed=0)
+    # the paper's method: flat feet on its fixed-height surface; heel-to-toe is timed below
+    paper_method = {"com_surface": '"fixed"', "reach.rolling": "false"}
+    spec = build_preset("inclined", seed=0, overrides=paper_method)
     times, result = _time(spec, repeats)
     med = statistics.median(times) * 1e3
     q = statistics.quantiles(times, n=10) if len(times) >= 2 else [times[0]] * 9  # noqa: PLR2004
@@ -64,7 +66,14 @@ def run_bench(repeats: int = 21, paper: bool = True) -> None:
         f"  median {med:.1f} ms over {repeats} runs (p10 {q[0] * 1e3:.1f}, p90 {q[-1] * 1e3:.1f} ms); "
         f"target <= {TARGET_MS:.0f} ms: {'met' if med <= TARGET_MS else 'NOT met'}"
     )
-    sharp = build_preset("inclined", seed=0, overrides={"surface_blend": "0"})
+    reach_spec = build_preset("inclined", seed=0)
+    r_times, r_plan = _time(reach_spec, max(3, repeats // 4))
+    r_med = statistics.median(r_times) * 1e3
+    print(
+        f'  on the preset\'s own "reach" CoM surface: median {r_med:.1f} ms '
+        f"({r_plan.info.get('reach_passes')} planning passes; {r_med / med:.1f}x the fixed surface)"
+    )
+    sharp = build_preset("inclined", seed=0, overrides={"surface_blend": "0", **paper_method})
     s_times, s_plan = _time(sharp, max(3, repeats // 4))
     ex, ev = transition_errors(s_plan)
     s_med = statistics.median(s_times) * 1e3
@@ -74,7 +83,12 @@ def run_bench(repeats: int = 21, paper: bool = True) -> None:
         paper_spec = build_preset(
             "inclined",
             seed=0,
-            overrides={"surface_blend": "0", "integrator.method": '"paper"', "integrator.epsilon": str(PAPER_EPSILON)},
+            overrides={
+                "surface_blend": "0",
+                **paper_method,
+                "integrator.method": '"paper"',
+                "integrator.epsilon": str(PAPER_EPSILON),
+            },
         )
         t0 = time.perf_counter()
         p_plan = plan(paper_spec)

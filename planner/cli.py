@@ -3,7 +3,7 @@
 Errors print a message and exit non-zero, never a traceback (the exit codes of
 :mod:`planner.exitcodes`, shared by every footplace command):
 
-* exit 1: ``check --strict`` found an infeasible phase;
+* exit 1: ``check --strict`` found an infeasible phase or a step out of reach;
 * exit 2: bad arguments, an invalid spec (every problem listed) or a plan above the memory limit;
 * exit 3: planning failed (the partial plan, marked ``"complete": false``, is written to --out);
 * exit 4: an output file could not be written.
@@ -92,11 +92,14 @@ def _cmd_preset(args: argparse.Namespace) -> int:
 def _cmd_check(args: argparse.Namespace) -> int:
     from planner.feasibility import check_plan, format_report  # noqa: PLC0415
     from planner.pipeline import plan  # noqa: PLC0415
+    from planner.reach import format_reach  # noqa: PLC0415
     from planner.spec import load_spec  # noqa: PLC0415
 
     result = plan(load_spec(args.spec))
     checks = check_plan(result, sole_length=args.sole_length, sole_width=args.sole_width)
     print(format_report(checks))
+    if result.spec.reach is not None:
+        print(format_reach(result.reach, result.spec.reach))
     if args.json:
         import dataclasses  # noqa: PLC0415
         import json  # noqa: PLC0415
@@ -109,8 +112,15 @@ def _cmd_check(args: argparse.Namespace) -> int:
             }
             for c in checks
         ]
-        write_atomic(Path(args.json), json.dumps({"phases": rows}, indent=2, allow_nan=False))
-    infeasible = sum(not c.feasible for c in checks)
+        reach = [
+            {
+                k: (v.value if hasattr(v, "value") else None if isinstance(v, float) and not math.isfinite(v) else v)
+                for k, v in dataclasses.asdict(x).items()
+            }
+            for x in result.reach
+        ]
+        write_atomic(Path(args.json), json.dumps({"phases": rows, "reach": reach}, indent=2, allow_nan=False))
+    infeasible = sum(not c.feasible for c in checks) + sum(not x.ok for x in result.reach)
     return exitcodes.FAILED if infeasible and args.strict else exitcodes.OK
 
 
@@ -140,14 +150,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a preset parameter or a spec field")
     p.add_argument("--out", required=True, help="TOML spec file to write")
     p.set_defaults(func=_cmd_preset)
-    p = sub.add_parser("check", help="least friction coefficient each phase of a plan needs (point-mass model)")
+    p = sub.add_parser(
+        "check",
+        help="least friction coefficient each phase of a plan needs (point-mass model), and each step's reach margin",
+    )
     p.add_argument("spec", help="step spec file")
     p.add_argument(
         "--sole-length", type=float, default=REFERENCE_BODY.sole_length, help="m (default: models/biped's sole)"
     )
     p.add_argument("--sole-width", type=float, default=REFERENCE_BODY.sole_width, help="m")
     p.add_argument("--json", metavar="FILE", help="also write the table as JSON")
-    p.add_argument("--strict", action="store_true", help="exit 1 if any phase is infeasible")
+    p.add_argument("--strict", action="store_true", help="exit 1 if any phase is infeasible or any step out of reach")
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser("bench", help="time plan() on the 25-step inclined preset and check exactness")
     p.add_argument("--repeats", type=int, default=21)

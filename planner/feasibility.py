@@ -15,6 +15,8 @@ Model (stated):
 * single support: the force through the CoM and the planned CoP is parallel for every corner, so
   the least mu is the force's own tangential-to-normal ratio, mu = |F_t| / F_n about the sole's
   normal (closed form; F_n <= 0 means the leg would have to pull);
+* a foot rolling about its toe or heel (:mod:`planner.rolling`; only ever in double support)
+  pushes at that edge's two corners only;
 * double support (the multi-contact windows and the start/stop stances): the least mu for which
   corner forces of both soles exist with the planned net force and zero net moment about the CoM,
   found by bisection on mu, each step a non-negative least-squares feasibility test; each cone
@@ -42,7 +44,7 @@ from numpy.typing import NDArray
 from scipy.optimize import nnls
 
 from planner.body import REFERENCE_BODY
-from planner.plan import Foothold, Plan
+from planner.plan import ContactMode, Foothold, Plan
 from planner.rotations import matrix_from_quat
 
 FloatArray = NDArray[np.float64]
@@ -103,12 +105,16 @@ def single_support_mu(force: FloatArray, normal: FloatArray) -> float:
     return float(np.linalg.norm(force - fn * normal)) / fn
 
 
-def _sole_corners(hold: Foothold, length: float, width: float) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Corner positions (4, 3), the sole normal and the two in-plane unit axes (2, 3)."""
+def _sole_corners(
+    hold: Foothold, length: float, width: float, edges: tuple[int, ...] = (1, -1)
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Corner positions (4, 3) (or (2, 3) of one edge: ``edges`` (1,) the toe, (-1,) the heel),
+    the sole normal and the two in-plane unit axes (2, 3).
+    """
     r = matrix_from_quat(np.array(hold.quat))
     centre = np.array(hold.position)
     corners = np.array(
-        [centre + r @ np.array([sx * length / 2, sy * width / 2, 0.0]) for sx in (1, -1) for sy in (1, -1)]
+        [centre + r @ np.array([sx * length / 2, sy * width / 2, 0.0]) for sx in edges for sy in (1, -1)]
     )
     return corners, r[:, 2], r[:, :2].T
 
@@ -177,6 +183,18 @@ def check_plan(
     mu_avail = plan.terrain.friction
     g = np.array([0.0, 0.0, -plan.spec.gravity])
     soles = {id(f): _sole_corners(f, sole_length, sole_width) for f in plan.footholds}
+    edge_soles = {
+        (id(f), mode): _sole_corners(f, sole_length, sole_width, (1,) if mode == ContactMode.TOE else (-1,))
+        for f in plan.footholds
+        for mode in (ContactMode.TOE, ContactMode.HEEL)
+    }
+
+    def sole(f: Foothold, i: int) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """A foot's contact points at sample i: its edge while it rolls (planner.rolling)."""
+        mode = ContactMode(
+            int(tr.feet[f.foot].mode[i])
+        )  # (a sample rounded onto a lift-off or touchdown may read swing)
+        return edge_soles[(id(f), mode)] if mode in (ContactMode.TOE, ContactMode.HEEL) else soles[id(f)]
 
     def stance_at(t: float) -> list[Foothold]:
         return [f for f in plan.footholds if f.land_time <= t and (f.lift_time is None or t <= f.lift_time)]
@@ -211,7 +229,7 @@ def check_plan(
                 if mu == math.inf:
                     note = _PULL
             else:
-                mu = double_support_mu(force, tr.com[i], [soles[id(f)] for f in feet], hint)
+                mu = double_support_mu(force, tr.com[i], [sole(f, i) for f in feet], hint)
                 hint = mu if math.isfinite(mu) else hint
             if mu > worst:
                 worst, worst_t = mu, float(t)

@@ -14,7 +14,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,6 +40,9 @@ from planner.plan import (
     vec3,
 )
 from planner.quintic import Quintic
+from planner.reach import sample_legs, step_reach
+from planner.reach_surface import MAX_PASSES, ReachSurface, shortfalls
+from planner.rolling import Roll, apply_rolls, plan_rolls
 from planner.side import Side
 from planner.spec import GaitSpec
 from planner.stance import stance_junction
@@ -98,11 +101,12 @@ def build_surface(spec: GaitSpec, terrain: Terrain) -> CoMSurface:
 class _Planner:
     """One planning run; keeps what succeeded so a failure can return a partial plan."""
 
-    def __init__(self, spec: GaitSpec, memory_limit: float = MEMORY_LIMIT) -> None:
+    def __init__(self, spec: GaitSpec, memory_limit: float = MEMORY_LIMIT, surface: CoMSurface | None = None) -> None:
         self.spec = spec
         self.memory_limit = memory_limit
         self.terrain = terrain_from_spec(spec)
-        self.surface = build_surface(spec, self.terrain)
+        self.surface = build_surface(spec, self.terrain) if surface is None else surface
+        self.rolls: list[Roll] = []
         self.xs = [s.x for s in spec.steps]
         self.start_x, self.stop_x = stance_foot_x(spec)
         self.x_rest_start = (self.start_x + self.xs[0]) / 2
@@ -385,6 +389,8 @@ class _Planner:
             lateral_with_windows=float(np.max(np.abs(vxy[moving, 1]))),
         )
         footholds = self._footholds(windows, start_y, stop_y)
+        if spec.reach is not None and spec.reach.rolling:
+            self.rolls = plan_rolls(footholds, t, com, spec.reach, self.t_move)
         feet = self._feet(t, footholds)
         start = Stance(
             foot=first.foot.other,
@@ -409,6 +415,13 @@ class _Planner:
         traj = Trajectory(
             dt=dt, t=frozen(t), com=frozen(com), com_velocity=frozen(com_v), com_acceleration=frozen(com_a), feet=feet
         )
+        reach = (
+            ()
+            if spec.reach is None
+            else step_reach(
+                traj, footholds, len(self.steps), [(r.kind, r.t_peak, r.pitch) for r in self.rolls], spec.reach
+            )
+        )
         return Plan(
             spec=spec,
             terrain=self.terrain,
@@ -423,6 +436,7 @@ class _Planner:
             velocity_peaks=peaks,
             complete=True,
             info={"integrator": spec.integrator.method, "lateral_evaluations": self.evaluations},
+            reach=reach,
         )
 
     def _footholds(self, windows: list[Window], start_y: float, stop_y: float) -> tuple[Foothold, ...]:
@@ -478,8 +492,17 @@ class _Planner:
                 )
                 contact[lift:land] = False
                 begin = land
+            pitch, mode = apply_rolls(self.rolls, side, t, pos, quat, vel, acc, omega, contact)
+            mode.setflags(write=False)
             feet[side] = FootTrajectory(
-                frozen(pos), frozen(quat), frozen(vel), frozen(acc), frozen(omega), _frozen_bool(contact)
+                frozen(pos),
+                frozen(quat),
+                frozen(vel),
+                frozen(acc),
+                frozen(omega),
+                _frozen_bool(contact),
+                mode,
+                frozen(pitch),
             )
         return feet
 
@@ -488,6 +511,26 @@ def _frozen_bool(a: NDArray[np.bool_]) -> NDArray[np.bool_]:
     out = np.array(a, dtype=bool)
     out.setflags(write=False)
     return out
+
+
+def _plan_within_reach(spec: GaitSpec, memory_limit: float) -> Plan:
+    """Plan on the ``"reach"`` surface (:mod:`planner.reach_surface`): plan, lower where short, repeat."""
+    assert spec.reach is not None
+    fit = ReachSurface.initial(spec, terrain_from_spec(spec))
+    passes = 0
+    while True:
+        planner = _Planner(spec, memory_limit, fit.surface())
+        try:
+            result = planner.run()
+        except PlanError as exc:
+            if planner.steps and exc.partial is None:
+                exc.partial = planner.partial(exc)
+            raise
+        passes += 1
+        assert result.trajectory is not None
+        x, dz = shortfalls(result.trajectory.com[:, 0], sample_legs(result.trajectory, spec.reach), spec.reach)
+        if len(x) == 0 or passes >= MAX_PASSES or not fit.lower(x, dz):
+            return replace(result, info={**result.info, "reach_passes": passes})
 
 
 def plan(spec: GaitSpec, *, memory_limit: float = MEMORY_LIMIT) -> Plan:
@@ -505,6 +548,8 @@ def plan(spec: GaitSpec, *, memory_limit: float = MEMORY_LIMIT) -> Plan:
     """
     planner: _Planner | None = None
     try:
+        if spec.com_surface == "reach":
+            return _plan_within_reach(spec, memory_limit)
         planner = _Planner(spec, memory_limit)
         return planner.run()
     except PlanError as exc:

@@ -5,6 +5,7 @@ Times are seconds from the plan's start (standing at rest). Arrays are read-only
 
 from __future__ import annotations
 
+import enum
 import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -121,9 +122,29 @@ class Foothold:
     step: int | None
 
 
+class ContactMode(enum.IntEnum):
+    """What a foot does at a sample (the plan JSON's ``{side}_mode``, by :attr:`label`):
+    ``flat`` on its foothold, rolling about its ``toe`` or ``heel`` edge (:mod:`planner.rolling`),
+    or in ``swing``.
+    """
+
+    FLAT = 0
+    TOE = 1
+    HEEL = 2
+    SWING = 3
+
+    @property
+    def label(self) -> str:
+        """The name used in the plan JSON."""
+        return self.name.lower()
+
+
 @dataclass(frozen=True)
 class FootTrajectory:
-    """A foot's sampled motion (the sole point on the foothold while in contact)."""
+    """A foot's sampled motion: the sole centre's pose (on the foothold while flat; rolled about
+    an edge in ``toe`` and ``heel`` mode), ``contact`` (any mode but swing), ``mode``
+    (:class:`ContactMode` codes, int8) and ``pitch``, the roll about the edge (rad, > 0 toes down).
+    """
 
     position: FloatArray
     quat: FloatArray
@@ -131,6 +152,35 @@ class FootTrajectory:
     acceleration: FloatArray
     angular_velocity: FloatArray
     contact: BoolArray
+    mode: NDArray[np.int8]
+    pitch: FloatArray
+
+
+@dataclass(frozen=True)
+class StepReach:
+    """The legs' reach over one step (:mod:`planner.reach`), from its landing (0 for step 0) to
+    the next step's landing (the end for the last step).
+
+    Attributes:
+        step: the step index.
+        margin: the least slack L - d of any foot in contact, m (the plan wants >= ``reach.margin``).
+        time: when it occurs, s; foot: whose leg.
+        dorsiflexion: the largest ankle dorsiflexion of a foot in contact, rad (< 0: plantarflexion).
+        plantarflexion: the largest plantarflexion of a foot in contact, rad.
+        toe_off: the toe-off pitch of the foot lifting in this step's span, rad (0: none).
+        strike: the strike pitch of this step's landing, rad (> 0 toe, < 0 heel, 0 flat).
+        ok: margin >= ``reach.margin`` and both ankle pitches ``ankle_margin`` inside their limits.
+    """
+
+    step: int
+    margin: float
+    time: float
+    foot: Side
+    dorsiflexion: float
+    plantarflexion: float
+    toe_off: float
+    strike: float
+    ok: bool
 
 
 @dataclass(frozen=True)
@@ -175,6 +225,7 @@ class Plan:
     complete: bool = True
     failure: str | None = None
     info: Mapping[str, Any] = field(default_factory=dict)
+    reach: tuple[StepReach, ...] = ()
 
     @property
     def duration(self) -> float:
@@ -266,6 +317,20 @@ class Plan:
                 ],
             },
             "info": dict(self.info),
+            "reach": [
+                {
+                    "step": r.step,
+                    "margin": r.margin,
+                    "time": r.time,
+                    "foot": r.foot.value,
+                    "dorsiflexion": r.dorsiflexion,
+                    "plantarflexion": r.plantarflexion,
+                    "toe_off": r.toe_off,
+                    "strike": r.strike,
+                    "ok": r.ok,
+                }
+                for r in self.reach
+            ],
             "spec": spec_to_dict(self.spec),
             "trajectory": None,
         }
@@ -286,12 +351,17 @@ class Plan:
                 traj[f"{p}_foot_acceleration"] = foot.acceleration.tolist()
                 traj[f"{p}_foot_angular_velocity"] = foot.angular_velocity.tolist()
                 traj[f"{p}_contact"] = foot.contact.tolist()
+                traj[f"{p}_mode"] = [_MODE_LABELS[int(m)] for m in foot.mode]
+                traj[f"{p}_pitch"] = foot.pitch.tolist()
             out["trajectory"] = traj
         return out
 
     def to_json(self, indent: int | None = None) -> str:
         """JSON text of :meth:`to_dict` (strict: non-finite numbers raise)."""
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+
+_MODE_LABELS = {int(m): m.label for m in ContactMode}
 
 
 def _stance_dict(s: Stance | None) -> dict[str, Any] | None:

@@ -27,9 +27,13 @@ The shared defaults (:class:`PresetParams`) are chosen so that ``models/biped`` 
   swing in 0.44 s); the swing leg's angular momentum is what the soles can least absorb.
 
 ``inclined`` and ``mocap_board`` keep their paper-given quantities and their previous step width
-and swing; they are not walked in closed loop. Their CoM height is 0.95 m (0.88 and 0.8 m before),
-the one at which the biped can take their start stances (0.6 m and 0.55 m apart): ``inclined``
-(seed 0) is standable at 0.95 m only of 0.9-1.03 m, ``mocap_board`` at 0.95-1.0 m.
+and swing. They walk heel-to-toe (``Preset.heel_toe``): toe-off, heel and toe strikes
+(:mod:`planner.rolling`) on the ``"reach"`` CoM surface (:mod:`planner.reach_surface`) at
+``com_height`` = 1.0 m where the legs allow (near-straight stance legs, which keep the stance
+ankle's dorsiflexion small), with start and stop stances half a step long (the paper starts and
+ends at an apex; a person starts from a short stance). Every preset carries a ``[reach]`` table
+filled from the robot (:func:`reach_table`), so every plan reports its legs' reach; the others
+keep flat feet (``reach.rolling = false``) on the fixed surface.
 
 Parameters are overridden with ``KEY=VALUE`` (see :func:`build_preset`); any other key is read
 as a path into the generated spec (``lateral.tolerance=1e-8``, ``steps[3].apex_velocity=0.5``).
@@ -55,7 +59,7 @@ import numpy as np
 
 from planner.body import REFERENCE_BODY, SOLE_MARGIN, Body
 from planner.errors import SpecError, SpecProblem
-from planner.spec import SPEC_KEYS, GaitSpec, apply_overrides, parse_value, similar, spec_from_dict
+from planner.spec import SPEC_KEYS, GaitSpec, apply_overrides, degrees_exact, parse_value, similar, spec_from_dict
 
 GRAVITY = 9.81  # m/s^2
 MAX_STEPS = 10_000  # n_steps above this is refused at once (a plan's memory is checked again later)
@@ -99,13 +103,37 @@ class PresetParams:
 
 @dataclass(frozen=True)
 class Preset:
-    """A named, documented step-spec generator."""
+    """A named, documented step-spec generator.
+
+    ``heel_toe``: the preset walks heel-to-toe on the ``"reach"`` CoM surface (its ``[reach]``
+    table with ``rolling = true``, its CoM at ``com_height`` where the legs allow, and start and
+    stop stances half a step long); otherwise its feet stay flat on the ``"fixed"`` surface and
+    the ``[reach]`` table only reports the legs' reach.
+    """
 
     name: str
     description: str
     source: str
     defaults: PresetParams
     build: Callable[[PresetParams, np.random.Generator], dict[str, Any]]
+    heel_toe: bool = False
+
+
+def reach_table(body: Body, heel_toe: bool) -> dict[str, Any]:
+    """The spec's ``[reach]`` table for ``body`` (file units); the rest are ReachSpec's defaults."""
+    return {
+        "thigh": body.thigh,
+        "shank": body.shank,
+        "ankle_height": body.ankle_height,
+        "ankle_x": body.ankle_x,
+        "toe": body.toe,
+        "heel": body.heel,
+        "hip_width": body.hip_width,
+        "com_above_hip": body.com_above_hip,
+        "dorsiflexion_deg": degrees_exact(body.dorsiflexion),
+        "plantarflexion_deg": degrees_exact(body.plantarflexion),
+        "rolling": heel_toe,
+    }
 
 
 def initial_offset(p: PresetParams) -> float:
@@ -236,7 +264,7 @@ def _mocap_board(p: PresetParams, rng: np.random.Generator) -> dict[str, Any]:
 
 
 _ROUGH = PresetParams(
-    n_steps=25, step_length=0.6, apex_velocity=0.63, com_height=0.95, step_width=0.2, lift_fraction=0.15
+    n_steps=25, step_length=0.6, apex_velocity=0.63, com_height=1.0, step_width=0.2, lift_fraction=0.15
 )
 
 PRESETS: Mapping[str, Preset] = {
@@ -286,14 +314,16 @@ PRESETS: Mapping[str, Preset] = {
             "apex velocity 0.63 m/s with 0.6 m steps gives about 0.8 m/s average",
             _ROUGH,
             _inclined,
+            heel_toe=True,
         ),
         Preset(
             "mocap_board",
             "Table I: 7 steps over 3.31 m at 0.5 m/s across a 1.75 m x 0.7 m board raised 0.45 m at one end",
             "Table I; the 'left side height 0.45 m' is read as the board's near end raised (a ramp of "
             "14.4 deg walked downhill after a 0.45 m step up, the paper's 'first large step')",
-            PresetParams(n_steps=7, apex_velocity=0.5, com_height=0.95, step_width=0.2, lift_fraction=0.15),
+            PresetParams(n_steps=7, apex_velocity=0.5, com_height=1.0, step_width=0.2, lift_fraction=0.15),
             _mocap_board,
+            heel_toe=True,
         ),
     )
 }
@@ -384,6 +414,12 @@ def build_preset(
     if problems:
         raise SpecError(problems, f"preset {name}")
     raw = preset.build(params, np.random.default_rng(seed))
+    raw["reach"] = reach_table(body, preset.heel_toe)
+    if preset.heel_toe:
+        raw["com_surface"] = "reach"
+        xs = [s["x"] for s in raw["steps"]]
+        raw["start"] = {**raw.get("start", {}), "foot_x": xs[0] - (xs[1] - xs[0]) / 2}
+        raw["stop"] = {**raw.get("stop", {}), "foot_x": xs[-1] + (xs[-1] - xs[-2]) / 2}
     if body != REFERENCE_BODY:
         raw["swing"] = {
             **raw.get("swing", {}),

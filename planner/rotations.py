@@ -57,6 +57,17 @@ def matrix_from_quat(q: FloatArray) -> FloatArray:
     )
 
 
+def matrices_from_quats(q: FloatArray) -> FloatArray:
+    """Rotation matrices (N, 3, 3) of quaternions (N, 4) (w, x, y, z), normalised first."""
+    q = np.asarray(q, dtype=float)
+    w, x, y, z = (q / np.linalg.norm(q, axis=1, keepdims=True)).T
+    r = np.empty((len(q), 3, 3))
+    r[:, 0, 0], r[:, 0, 1], r[:, 0, 2] = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    r[:, 1, 0], r[:, 1, 1], r[:, 1, 2] = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    r[:, 2, 0], r[:, 2, 1], r[:, 2, 2] = 2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)
+    return r
+
+
 def quat_multiply(a: FloatArray, b: FloatArray) -> FloatArray:
     """Hamilton product a * b of quaternions (w, x, y, z); broadcasts over leading axes."""
     aw, ax, ay, az = np.moveaxis(np.asarray(a, dtype=float), -1, 0)

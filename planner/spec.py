@@ -16,6 +16,29 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
     friction = 1.0                 # Coulomb friction coefficient of the terrain
     terrain_width = 2.0            # m, full width (y) of the default step boards
     ground_height = 0.0            # m, height outside every board
+    com_surface = "fixed"          # "fixed" (through z_k + com_height) or "reach" (needs [reach])
+
+    [reach]                        # the leg's reach: toe-off, heel/toe strike, reach margins
+    thigh = 0.4484                 # m, hip to knee joint centre
+    shank = 0.4502                 # m, knee to ankle joint centre
+    ankle_height = 0.0714          # m, ankle joint centre above the sole plane
+    ankle_x = -0.05                # m, ankle joint centre ahead of the sole centre (behind: < 0)
+    toe = 0.12                     # m, toe edge ahead of the sole centre
+    heel = 0.12                    # m, heel edge behind the sole centre
+    hip_width = 0.09               # m, each hip joint centre beside the CoM's sagittal plane
+    com_above_hip = 0.097955       # m, CoM above the hip joint centres (straight legs)
+    knee_min_deg = 10.0            # least knee flexion counted as reachable
+    margin = 0.01                  # m kept between the hip-to-ankle distance and the reach
+    nominal_height = 1.0           # m, CoM above the footholds where reach allows ("reach" surface)
+    least_height = 0.75            # m, the lowest the "reach" surface may go
+    dorsiflexion_deg = 51.57       # the ankle's dorsiflexion limit (toe-off keeps below it)
+    plantarflexion_deg = 51.57     # the ankle's plantarflexion limit
+    ankle_margin_deg = 3.0         # kept from both ankle limits
+    toe_off_max_deg = 30.0         # largest toe-off pitch of a trailing foot
+    strike_max_deg = 15.0          # largest heel-strike / toe-strike pitch of a landing foot
+    toe_off_swing = 0.3            # share of the swing in which the toe-off pitch returns to 0
+    strike_swing = 0.3             # share of the swing in which the strike pitch builds up
+    rolling = true                 # false: report the reach only, feet stay flat
 
     [initial]                      # CoM lateral state as it crosses the first step's apex
     com_y = 0.0
@@ -92,6 +115,7 @@ MIN_STEPS = 2
 MAX_STEPS = 10_000  # [[steps]] entries (a plan's memory is estimated again before it is sampled)
 MAX_ITERATIONS_CAP = 1000
 MAX_FRICTION = 10.0
+MAX_REACH_LENGTH = 5.0  # m, the largest leg dimension of [reach]
 DEFAULT_TERRAIN_WIDTH = 2.0  # m
 FORMAT_JSON_SUFFIXES = (".json",)
 
@@ -224,6 +248,75 @@ class IntegratorSpec:
 
 
 INTEGRATOR_METHODS = ("exact", "paper")
+COM_SURFACES = ("fixed", "reach")
+
+
+@dataclass(frozen=True)
+class ReachSpec:
+    """The leg's reach and the rolling foot (:mod:`planner.reach`, :mod:`planner.rolling`); SI
+    units, angles in radians (``*_deg`` in the file). The presets fill it from the robot.
+
+    Attributes:
+        thigh, shank: hip to knee and knee to ankle joint centres, m.
+        ankle_height: ankle joint centre above the sole plane, m.
+        ankle_x: ankle joint centre ahead of the sole centre along the sole's x, m (< 0: behind).
+        toe, heel: toe edge ahead of and heel edge behind the sole centre, m.
+        hip_width: lateral offset of each hip joint centre from the CoM, m.
+        com_above_hip: CoM above the hip joint centres, m.
+        knee_min: least knee flexion counted as reachable (a straight knee is singular), rad.
+        margin: distance kept between hip-to-ankle and the reach, m.
+        nominal_height: CoM height above the footholds the ``"reach"`` surface keeps where the
+            legs allow it, m (``None``: ``com_height``).
+        least_height: the lowest CoM height above the footholds it may take, m.
+        dorsiflexion, plantarflexion: the ankle pitch limits, rad (both > 0).
+        ankle_margin: kept from both ankle limits, rad.
+        toe_off_max: largest toe-off pitch, rad.
+        strike_max: largest heel- or toe-strike pitch, rad.
+        toe_off_swing: share of the swing over which a toe-off pitch returns to zero.
+        strike_swing: share of the swing over which a strike pitch builds up.
+        rolling: plan toe-off and strikes; False: feet stay flat, the reach is only reported.
+    """
+
+    thigh: float = 0.4484
+    shank: float = 0.4502
+    ankle_height: float = 0.0714
+    ankle_x: float = -0.05
+    toe: float = 0.12
+    heel: float = 0.12
+    hip_width: float = 0.09
+    com_above_hip: float = 0.097955
+    knee_min: float = math.radians(10.0)
+    margin: float = 0.01
+    nominal_height: float | None = None
+    least_height: float = 0.75
+    dorsiflexion: float = 0.9
+    plantarflexion: float = 0.9
+    ankle_margin: float = math.radians(3.0)
+    toe_off_max: float = math.radians(30.0)
+    strike_max: float = math.radians(15.0)
+    toe_off_swing: float = 0.3
+    strike_swing: float = 0.3
+    rolling: bool = True
+
+
+_REACH_LENGTHS = ("thigh", "shank", "ankle_height", "ankle_x", "toe", "heel", "hip_width", "com_above_hip", "margin")
+_REACH_ANGLES = (
+    "knee_min",
+    "dorsiflexion",
+    "plantarflexion",
+    "ankle_margin",
+    "toe_off_max",
+    "strike_max",
+)
+_REACH_KEYS = (
+    *_REACH_LENGTHS,
+    "nominal_height",
+    "least_height",
+    *(f"{a}_deg" for a in _REACH_ANGLES),
+    "toe_off_swing",
+    "strike_swing",
+    "rolling",
+)
 
 
 @dataclass(frozen=True)
@@ -248,6 +341,8 @@ class GaitSpec:
     integrator: IntegratorSpec = field(default_factory=IntegratorSpec)
     surface: tuple[SurfaceVertex, ...] = ()
     terrain: tuple[BoardSpec, ...] = ()
+    com_surface: str = "fixed"
+    reach: ReachSpec | None = None
 
     def with_changes(self, **changes: Any) -> GaitSpec:
         """A copy with top-level fields replaced (validated again through a dict round trip)."""
@@ -415,6 +510,8 @@ SPEC_KEYS = (
     "surface",
     "terrain",
     "steps",
+    "com_surface",
+    "reach",
 )
 _STEP_KEYS = ("x", "z", "y", "apex_velocity", "roll_deg", "pitch_deg", "foot")
 _STANCE_KEYS = ("foot_x", "foot_y", "duration", "hold")
@@ -492,6 +589,17 @@ def spec_from_dict(raw: Mapping[str, Any], source: str = "") -> GaitSpec:
 
     surface = _read_surface(r, raw)
     terrain = _read_terrain(r, raw)
+    com_surface = r.string(raw, "com_surface", "", "fixed")
+    if com_surface not in COM_SURFACES:
+        r.problem("com_surface", com_surface, "one of " + ", ".join(repr(c) for c in COM_SURFACES))
+        com_surface = "fixed"
+    reach = _read_reach(r, raw)
+    if com_surface == "reach" and reach is None:
+        r.problem(
+            "reach", MISSING, "a [reach] table", 'com_surface = "reach" derives the surface from the leg\'s reach'
+        )
+    if com_surface == "reach" and surface:
+        r.problem("com_surface", com_surface, '"fixed" with explicit [[surface]] vertices', "drop one of the two")
     steps = _read_steps(r, raw, explicit_terrain=bool(terrain))
     if steps and start.foot_x is not None and start.foot_x >= steps[0].x:
         r.problem(
@@ -529,7 +637,59 @@ def spec_from_dict(raw: Mapping[str, Any], source: str = "") -> GaitSpec:
         integrator=integrator,
         surface=surface,
         terrain=terrain,
+        com_surface=com_surface,
+        reach=reach,
     )
+
+
+def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
+    if "reach" not in raw:
+        return None
+    t = r.table(raw, "reach", "reach")
+    r.keys(t, _REACH_KEYS, "reach")
+    d = ReachSpec()
+    values: dict[str, Any] = {}
+    for key in _REACH_LENGTHS:
+        signed = key in ("ankle_x",)
+        lo = -MAX_REACH_LENGTH if signed else 0.0
+        values[key] = r.number(
+            t,
+            key,
+            "reach",
+            getattr(d, key),
+            lo=lo,
+            hi=MAX_REACH_LENGTH,
+            lo_open=not signed and key != "margin",
+            unit="m",
+        )
+    values["nominal_height"] = r.number(
+        t, "nominal_height", "reach", None, lo=0.0, hi=MAX_COM_HEIGHT, lo_open=True, unit="m"
+    )
+    values["least_height"] = r.number(
+        t, "least_height", "reach", d.least_height, lo=0.0, hi=MAX_COM_HEIGHT, lo_open=True, unit="m"
+    )
+    for key in _REACH_ANGLES:
+        deg = r.number(
+            t, f"{key}_deg", "reach", None, lo=0.0, hi=90.0, lo_open=key != "ankle_margin", hi_open=True, unit="deg"
+        )
+        values[key] = getattr(d, key) if deg is None else math.radians(deg)
+    for key in ("toe_off_swing", "strike_swing"):
+        values[key] = r.number(t, key, "reach", getattr(d, key), lo=0.0, hi=1.0, lo_open=True)
+    rolling = t.get("rolling", True)
+    if not isinstance(rolling, bool):
+        r.problem("reach.rolling", rolling, "true or false")
+        rolling = True
+    values["rolling"] = rolling
+    if any(v is None for k, v in values.items() if k != "nominal_height"):
+        return None
+    out = ReachSpec(**values)
+    if out.nominal_height is not None and out.nominal_height < out.least_height:
+        r.problem(
+            "reach.nominal_height", out.nominal_height, f"a number >= reach.least_height = {out.least_height:g} m"
+        )
+    if out.ankle_margin >= min(out.dorsiflexion, out.plantarflexion):
+        r.problem("reach.ankle_margin_deg", math.degrees(out.ankle_margin), "less than both ankle limits")
+    return out
 
 
 def _read_stance(r: _Reader, raw: Mapping[str, Any], key: str) -> StanceSpec:
@@ -794,6 +954,17 @@ def spec_to_dict(spec: GaitSpec) -> dict[str, Any]:
             }
             for b in spec.terrain
         ]
+    if spec.com_surface != "fixed":
+        out["com_surface"] = spec.com_surface
+    if spec.reach is not None:
+        rs = spec.reach
+        reach: dict[str, Any] = {k: getattr(rs, k) for k in _REACH_LENGTHS}
+        if rs.nominal_height is not None:
+            reach["nominal_height"] = rs.nominal_height
+        reach["least_height"] = rs.least_height
+        reach.update({f"{k}_deg": degrees_exact(getattr(rs, k)) for k in _REACH_ANGLES})
+        reach.update({k: getattr(rs, k) for k in ("toe_off_swing", "strike_swing", "rolling")})
+        out["reach"] = reach
     out["steps"] = [
         _drop_none(
             {
@@ -958,12 +1129,14 @@ def parse_value(text: str) -> Any:
 
 
 __all__ = [
+    "COM_SURFACES",
     "INTEGRATOR_METHODS",
     "BoardSpec",
     "GaitSpec",
     "InitialLateral",
     "IntegratorSpec",
     "LateralSearchSpec",
+    "ReachSpec",
     "StanceSpec",
     "StepSpec",
     "SurfaceVertex",

@@ -79,7 +79,8 @@ def test_rolled_footholds_use_the_cop_height_at_the_searched_lateral_position():
 
 
 def test_sharp_inclined_preset_transitions_are_exact_to_the_required_precision():
-    p = planner.plan(planner.presets.build_preset("inclined", seed=2, overrides={"surface_blend": "0"}))
+    paper_surface = {"surface_blend": "0", "com_surface": '"fixed"'}  # the closed form is for its surface
+    p = planner.plan(planner.presets.build_preset("inclined", seed=2, overrides=paper_surface))
     ex, ev = transition_errors(p)
     assert ex < EXACT and ev < EXACT
 

@@ -27,7 +27,8 @@ def test_report_runs_the_matrix_once_and_writes_the_report_and_readme_section(tm
     readme = tmp_path / "README.md"
     readme.write_text(f"# x\n\n{BEGIN}\nold\n{END}\n\ntail\n")
     out = tmp_path / "report"
-    # mocap_board at the paper's parameters fails fast (its start stance is out of reach)
+    # mocap_board at the paper's parameters fails fast (heel-to-toe plan: the IK loses the swinging
+    # foot's orientation at step 1 with the ankle at its dorsiflexion limit)
     assert (
         main(["--out", str(out), "--cases", "mocap_board", "--seeds", "1", "--jobs", "2", "--readme", str(readme)]) == 0
     )
@@ -42,7 +43,7 @@ def test_report_runs_the_matrix_once_and_writes_the_report_and_readme_section(tm
     assert "## mocap_board" in report and "Failures (exactly why)" in report and "predicted least mu" in report
     text = readme.read_text()
     assert "old" not in text and "mocap_board | 0 of 1" in text and text.endswith("tail\n")
-    assert "IK out of reach at step 0: left_knee at its limit (CoM missed)" in text  # from the typed record
+    assert "IK out of reach at step 1: left_ankle_pitch at its limit (left foot orientation missed)" in text
     # a second call re-runs nothing (failed runs are deterministic)
     assert main(["--out", str(out), "--cases", "mocap_board", "--seeds", "1"]) == 0
     assert "3 of 3 runs reused (same configuration hash); running 0" in capsys.readouterr().out

@@ -198,8 +198,19 @@ def test_bad_noise_parameters_are_refused():
         HeightNoise(-0.01, 0.1)
 
 
+# these tests are about risers: the paper's flat feet on its fixed surface (at 0.3 m steps the reach
+# surface of the heel-to-toe preset asks for a pulling leg at step 11, a limit of planner.reach_surface)
+PAPER_SURFACE = {
+    "com_surface": '"fixed"',
+    "reach.rolling": "false",
+    "start.foot_x": "-0.3",  # a full step's stances, as before heel-to-toe (24 steps of 0.3 m)
+    "stop.foot_x": "7.5",
+}
+
+
 def test_a_foothold_too_close_to_a_riser_is_refused_naming_the_step():
-    plan = planner.plan(build_preset("inclined", overrides={"step_length": "0.3"}))  # risers 0.15 m away
+    # risers 0.15 m away
+    plan = planner.plan(build_preset("inclined", overrides={"step_length": "0.3", **PAPER_SURFACE}))
     hf = rasterize(plan.terrain, bounds=plan_bounds(plan, SOLE_HALF_LENGTH))
     with pytest.raises(RiserTooClose, match=r"step 0 \(right foot") as info:
         check_footholds(plan, hf, SOLE_HALF_LENGTH)
@@ -224,7 +235,8 @@ def test_a_foothold_off_the_terrain_is_refused():
 
 
 def test_on_exact_solids_a_riser_needs_only_the_sole_reach():
-    plan = planner.plan(build_preset("inclined", overrides={"step_length": "0.3"}))  # risers 0.15 m away
+    # risers 0.15 m away
+    plan = planner.plan(build_preset("inclined", overrides={"step_length": "0.3", **PAPER_SURFACE}))
     surface = solids(plan.terrain, bounds=plan_bounds(plan, SOLE_HALF_LENGTH))
     check_footholds(plan, surface, SOLE_HALF_LENGTH)  # 0.15 m >= 0.1325 m: a vertical step is clear
     with pytest.raises(RiserTooClose, match="half the sole length") as info:

@@ -17,7 +17,9 @@ from tests.conftest import lipm_spec
 
 @pytest.fixture(scope="module")
 def inclined() -> planner.Plan:
-    return planner.plan(build_preset("inclined", seed=4, overrides={"n_steps": "8"}))
+    # the paper's flat feet on its fixed-height surface (heel-to-toe: tests/test_heel_toe.py)
+    overrides = {"n_steps": "8", "com_surface": '"fixed"', "reach.rolling": "false"}
+    return planner.plan(build_preset("inclined", seed=4, overrides=overrides))
 
 
 def test_plan_starts_and_ends_at_rest_in_double_support(inclined: planner.Plan):

@@ -1,0 +1,210 @@
+r"""The legs' reach, as the planner sees it: hip-to-ankle distance and ankle pitch of every foot in
+contact, for a plan's CoM and sole poses (a kinematic check of the PIPM plan; the paper has none,
+and the authors' animation hides over-extension by taking the real part of the knee angle).
+
+Model (stated; the numbers come from the spec's ``[reach]`` table, :class:`~planner.spec.ReachSpec`,
+which the presets fill from the robot's description):
+
+* the hip joint centres are the CoM lowered by ``com_above_hip`` and moved ``hip_width`` to
+  either side along the world y axis (an upright pelvis facing +x);
+* the ankle joint centre of a sole with pose (c, R) is a = c + R (ankle_x, 0, ankle_height);
+* the leg is a thigh-shank chain whose knee flexes forward, at least ``knee_min``, so the
+  hip-to-ankle distance d reaches at most
+
+  .. math:: L = \sqrt{l_t^2 + l_s^2 + 2 l_t l_s \cos(\text{knee}_{min})},
+
+  and the *slack* of a foot is L - d (the reach left; the plan wants at least ``margin``);
+* in the sole's x-z plane the hip-ankle line leans forward from the sole normal by
+  lean = atan2(v_x, v_z), v = R^T (hip - a), and the shank leans a further
+  beta = acos((l_s^2 + d^2 - l_t^2) / (2 l_s d)), so the ankle's dorsiflexion is lean + beta
+  (negative: plantarflexion). A foot rolled toes-down about its toe by p tilts its normal
+  forward by p, which is how toe-off relieves the trailing ankle (:mod:`planner.rolling`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.plan import ContactMode, Foothold, StepReach, Trajectory
+from planner.rotations import matrices_from_quats
+from planner.side import Side
+from planner.spec import ReachSpec
+
+FloatArray = NDArray[np.float64]
+
+
+def reach_length(r: ReachSpec) -> float:
+    """L of the module docstring: the longest hip-to-ankle distance, m."""
+    return math.sqrt(r.thigh**2 + r.shank**2 + 2.0 * r.thigh * r.shank * math.cos(r.knee_min))
+
+
+def hips(com: FloatArray, side: Side, r: ReachSpec) -> FloatArray:
+    """Hip joint centres (N, 3) of ``side`` for CoM positions (N, 3), m."""
+    out = np.array(com, dtype=float, copy=True)
+    out[:, 2] -= r.com_above_hip
+    out[:, 1] += side.sign * r.hip_width
+    return out
+
+
+def ankles(position: FloatArray, rotation: FloatArray, r: ReachSpec) -> FloatArray:
+    """Ankle joint centres (N, 3) of soles at ``position`` (N, 3) with ``rotation`` (N, 3, 3), m."""
+    local = np.array([r.ankle_x, 0.0, r.ankle_height])
+    return np.asarray(position, dtype=float) + np.asarray(rotation, dtype=float) @ local
+
+
+def leg(hip: FloatArray, ankle: FloatArray, rotation: FloatArray, r: ReachSpec) -> tuple[FloatArray, FloatArray]:
+    """(slack L - d, dorsiflexion lean + beta) per sample (module docstring): m and rad."""
+    v = np.asarray(hip, dtype=float) - np.asarray(ankle, dtype=float)
+    d = np.linalg.norm(v, axis=-1)
+    local = np.einsum("nji,nj->ni", np.asarray(rotation, dtype=float), v)
+    lean = np.arctan2(local[:, 0], local[:, 2])
+    cos_beta = (r.shank**2 + d**2 - r.thigh**2) / (2.0 * r.shank * np.maximum(d, 1e-9))
+    beta = np.arccos(np.clip(cos_beta, -1.0, 1.0))
+    return reach_length(r) - d, lean + beta
+
+
+def rolled(position: FloatArray, rotation: FloatArray, edge: float, pitch: FloatArray) -> tuple[FloatArray, FloatArray]:
+    r"""Sole poses of soles (N, 3), (N, 3, 3) rolled by ``pitch`` (N,) (about the sole's y axis,
+    positive toes-down) about the edge ``edge`` m ahead of the sole centre (the toe: ``toe``; the
+    heel: ``-heel``), the edge staying put.
+
+    .. math:: c' = c + R (e (1 - \cos p), 0, e \sin p), \qquad R' = R R_y(p).
+    """
+    p = np.asarray(pitch, dtype=float)
+    c, s = np.cos(p), np.sin(p)
+    rot = np.asarray(rotation, dtype=float)
+    offset = np.column_stack([edge * (1.0 - c), np.zeros_like(p), edge * s])
+    ry = np.zeros((len(p), 3, 3))
+    ry[:, 0, 0], ry[:, 0, 2], ry[:, 1, 1], ry[:, 2, 0], ry[:, 2, 2] = c, s, 1.0, -s, c
+    return np.asarray(position, dtype=float) + np.einsum("nij,nj->ni", rot, offset), rot @ ry
+
+
+def least_pitch(
+    hip: FloatArray,
+    position: FloatArray,
+    rotation: FloatArray,
+    edge: float,
+    direction: float,
+    cap: float,
+    r: ReachSpec,
+    grid: int = 31,
+) -> FloatArray:
+    """Per sample, the least |pitch| in [0, cap] (sign ``direction``) of a sole rolled about
+    ``edge`` at which the leg keeps ``margin`` of slack and the ankle stays ``ankle_margin``
+    inside both limits; ``cap`` where none does. Sampled on ``grid`` pitches (1 deg for 30 deg).
+    """
+    n = len(hip)
+    if n == 0:
+        return np.zeros(0)
+    pitches = np.linspace(0.0, cap, grid)
+    rep = (grid, 1)
+    pos, rot = rolled(np.tile(position, rep), np.tile(rotation, (grid, 1, 1)), edge, np.repeat(direction * pitches, n))
+    slack, dorsi = leg(np.tile(hip, rep), ankles(pos, rot, r), rot, r)
+    ok = (
+        (slack >= r.margin)
+        & (dorsi <= r.dorsiflexion - r.ankle_margin)
+        & (dorsi >= -(r.plantarflexion - r.ankle_margin))
+    ).reshape(grid, n)
+    first = np.argmax(ok, axis=0)
+    found = ok[first, np.arange(n)]
+    return np.where(found, pitches[first], cap)
+
+
+def sample_legs(tr: Trajectory, r: ReachSpec) -> dict[Side, tuple[FloatArray, FloatArray, FloatArray]]:
+    """Per side, (slack, dorsiflexion, hip - ankle (N, 3)) at every sample; NaN where the foot
+    swings. Sole poses are the trajectory's (rolled where it rolls).
+    """
+    out = {}
+    for side in Side:
+        foot = tr.feet[side]
+        rot = matrices_from_quats(foot.quat)
+        hip = hips(tr.com, side, r)
+        ankle = ankles(foot.position, rot, r)
+        slack, dorsi = leg(hip, ankle, rot, r)
+        swing = np.asarray(foot.mode) == ContactMode.SWING
+        slack[swing] = np.nan
+        dorsi[swing] = np.nan
+        out[side] = (slack, dorsi, hip - ankle)
+    return out
+
+
+def step_reach(
+    tr: Trajectory, footholds: tuple[Foothold, ...], n_steps: int, rolls: list[tuple[str, float, float]], r: ReachSpec
+) -> tuple[StepReach, ...]:
+    """The per-step report of :class:`~planner.plan.StepReach`; ``rolls`` are (kind, t_peak,
+    pitch) of the plan's rolls (:mod:`planner.rolling`).
+    """
+    legs = sample_legs(tr, r)
+    lands = [next(f.land_time for f in footholds if f.step == k) for k in range(n_steps)]
+    bounds = [0.0, *lands[1:], math.inf]
+    out = []
+    for k in range(n_steps):
+        lo, hi = bounds[k], bounds[k + 1]
+        sel = (tr.t >= lo) & (tr.t < hi)
+        best = (math.inf, math.nan, Side.LEFT)
+        dorsi_max, plantar_max = -math.inf, -math.inf
+        for side in Side:
+            slack, dorsi, _ = legs[side]
+            s, d = slack[sel], dorsi[sel]
+            if np.all(np.isnan(s)):
+                continue
+            i = int(np.nanargmin(s))
+            if s[i] < best[0]:
+                best = (float(s[i]), float(tr.t[sel][i]), side)
+            dorsi_max = max(dorsi_max, float(np.nanmax(d)))
+            plantar_max = max(plantar_max, float(np.nanmax(-d)))
+        toe_off = max((p for kind, tp, p in rolls if kind == "toe_off" and lo <= tp < hi), default=0.0)
+        strike = next((p for kind, tp, p in rolls if kind == "strike" and tp == lands[k]), 0.0)
+        ok = (
+            best[0] >= r.margin - 1e-9
+            and dorsi_max <= r.dorsiflexion - r.ankle_margin + 1e-9
+            and plantar_max <= r.plantarflexion - r.ankle_margin + 1e-9
+        )
+        out.append(StepReach(k, best[0], best[1], best[2], dorsi_max, plantar_max, toe_off, strike, ok))
+    return tuple(out)
+
+
+def format_reach(rows: tuple[StepReach, ...], r: ReachSpec) -> str:
+    """A text table of a plan's reach report, one line per step."""
+    lines = [
+        f"reach: legs {reach_length(r):.3f} m hip to ankle (knee >= {math.degrees(r.knee_min):.1f} deg), "
+        f"margin {r.margin * 1000:.0f} mm; ankle -{math.degrees(r.plantarflexion):.1f} .. "
+        f"+{math.degrees(r.dorsiflexion):.1f} deg dorsiflexion, {math.degrees(r.ankle_margin):.1f} deg kept",
+        f"{'step':>4s} {'margin mm':>9s} {'at (s)':>7s} {'foot':>5s} {'dorsi deg':>9s} {'plantar deg':>11s} "
+        f"{'toe-off deg':>11s} {'strike deg':>10s}  verdict",
+    ]
+    for x in rows:
+        why = []
+        if x.margin < r.margin - 1e-9:
+            why.append(f"{(r.margin - x.margin) * 1000:.1f} mm short of reach")
+        if x.dorsiflexion > r.dorsiflexion - r.ankle_margin + 1e-9:
+            why.append(
+                f"ankle dorsiflexion {math.degrees(x.dorsiflexion - r.dorsiflexion + r.ankle_margin):.1f} deg over"
+            )
+        if x.plantarflexion > r.plantarflexion - r.ankle_margin + 1e-9:
+            over = math.degrees(x.plantarflexion - r.plantarflexion + r.ankle_margin)
+            why.append(f"ankle plantarflexion {over:.1f} deg over")
+        lines.append(
+            f"{x.step:4d} {x.margin * 1000:9.1f} {x.time:7.3f} {x.foot.value:>5s} {math.degrees(x.dorsiflexion):9.1f} "
+            f"{math.degrees(x.plantarflexion):11.1f} {math.degrees(x.toe_off):11.1f} {math.degrees(x.strike):10.1f}  "
+            + ("ok" if x.ok else "OUT OF REACH: " + "; ".join(why))
+        )
+    bad = [x.step for x in rows if not x.ok]
+    lines.append(f"{len(rows)} steps, {len(bad)} out of reach" + (f": {bad}" if bad else ""))
+    return "\n".join(lines)
+
+
+__all__ = [
+    "ankles",
+    "format_reach",
+    "hips",
+    "least_pitch",
+    "leg",
+    "reach_length",
+    "rolled",
+    "sample_legs",
+    "step_reach",
+]

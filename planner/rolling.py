@@ -1,0 +1,225 @@
+"""Heel-to-toe: toe-off of the trailing foot, heel or toe strike of the leading foot (not in the
+paper; the paper's feet are points).
+
+A *roll* pitches a sole about one of its edges, the edge staying on the foothold
+(:func:`planner.reach.rolled`): about the toe (``mode`` ``toe``, pitch > 0, toes down) or the
+heel (``heel``, pitch < 0, toes up). Rolls happen only in double support and in the air, never in
+single support, so the PIPM's pivot in single support is always a flat sole's CoP and the phase
+curves, transitions and the lateral search are the paper's; in double support the CoM follows
+the quintic window (Eqs. 19-23), which needs no pivot, and the friction check puts a rolling
+foot's forces on its edge (:mod:`planner.feasibility`).
+
+* **Toe-off.** The foot that lifts at the end of a double support (and the start stance's rear
+  foot) rolls about its toe from the window's start to lift-off with the minimum-jerk profile
+  p(t) = P s(u), u = (t - t_start) / (t_lift - t_start), and back to flat over the first
+  ``toe_off_swing`` of its swing, p = P (1 - s(u')). P is the least pitch that keeps, at every
+  sample of the window, the leg's slack >= ``margin`` and the ankle ``ankle_margin`` inside its
+  limits (:func:`planner.reach.least_pitch`), capped at ``toe_off_max``; 0 when the flat foot
+  needs none (then nothing changes).
+* **Heel strike / toe strike.** The foot that lands at a window's start builds up a pitch over
+  the last ``strike_swing`` of its swing and rolls flat over the window, p = P (1 - s(u)): about
+  its heel (toes up), or about its toe on a step down of more than :data:`STEP_DOWN` (the
+  landing foothold that much below the trailing one), with P the least pitch the leading leg
+  needs in the window, capped at ``strike_max``.
+
+s(u) = 10 u^3 - 15 u^4 + 6 u^5 (zero rate and acceleration at both ends), so the sole pose is
+C2 through lift-off and touchdown.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planner.plan import ContactMode, Foothold
+from planner.reach import hips, least_pitch
+from planner.rotations import matrices_from_quats, matrix_from_quat, quat_multiply
+from planner.side import Side
+from planner.spec import ReachSpec
+from planner.swing import min_jerk
+
+FloatArray = NDArray[np.float64]
+
+STEP_DOWN = 0.1  # m: a landing this far below the trailing foothold strikes toe first (IHMC's 0.10 m)
+_TINY = 1e-12  # rad, pitches below this are flat
+
+
+@dataclass(frozen=True)
+class Roll:
+    """One roll of a foot about an edge (module docstring).
+
+    Attributes:
+        foot: which foot.
+        kind: ``"toe_off"`` or ``"strike"``.
+        edge: the edge's x ahead of the sole centre, m (toe > 0, heel < 0).
+        pitch: the peak pitch P, rad (> 0 toes down, < 0 toes up).
+        t_start, t_peak, t_end: the profile rises on [t_start, t_peak] and falls on
+            [t_peak, t_end], s; t_peak is the lift-off (toe-off) or touchdown (strike).
+        foothold: the foothold the foot rolls on (lifts from or lands on).
+    """
+
+    foot: Side
+    kind: str
+    edge: float
+    pitch: float
+    t_start: float
+    t_peak: float
+    t_end: float
+    foothold: Foothold
+
+    def profile(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """p, dp/dt, d2p/dt2 at times t (zero outside [t_start, t_end])."""
+        t = np.asarray(t, dtype=float)
+        p, dp, ddp = np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)
+        rise = (t >= self.t_start) & (t <= self.t_peak)
+        fall = (t > self.t_peak) & (t <= self.t_end)
+        if self.t_peak > self.t_start:
+            span = self.t_peak - self.t_start
+            s, ds, dds = min_jerk((t[rise] - self.t_start) / span)
+            p[rise], dp[rise], ddp[rise] = self.pitch * s, self.pitch * ds / span, self.pitch * dds / span**2
+        if self.t_end > self.t_peak:
+            span = self.t_end - self.t_peak
+            s, ds, dds = min_jerk((t[fall] - self.t_peak) / span)
+            p[fall], dp[fall], ddp[fall] = self.pitch * (1 - s), -self.pitch * ds / span, -self.pitch * dds / span**2
+        return p, dp, ddp
+
+
+def _pose(hold: Foothold, n: int) -> tuple[FloatArray, FloatArray]:
+    return np.tile(np.array(hold.position), (n, 1)), np.tile(matrix_from_quat(np.array(hold.quat)), (n, 1, 1))
+
+
+def _peak(need: FloatArray, share: FloatArray, cap: float) -> float:
+    """Least P with P share_i >= need_i for every sample (capped)."""
+    want = need > _TINY
+    if not np.any(want):
+        return 0.0
+    with np.errstate(divide="ignore"):
+        ratio = np.where(share[want] > 0, need[want] / share[want], np.inf)
+    return float(min(cap, np.max(ratio)))
+
+
+def plan_rolls(
+    footholds: Sequence[Foothold],
+    t: FloatArray,
+    com: FloatArray,
+    reach: ReachSpec,
+    t_move: float,
+) -> list[Roll]:
+    """The rolls of a plan (module docstring): its footholds in time order, the sample times, the
+    CoM samples (N, 3), and ``t_move``, when the start stance stops resting.
+    """
+    rolls: list[Roll] = []
+    by_side = {side: [f for f in footholds if f.foot is side] for side in Side}
+    for side in Side:
+        mine = by_side[side]
+        for a, b in itertools.pairwise(mine):
+            if a.lift_time is None:
+                continue
+            other = [f for f in by_side[side.other] if f.land_time <= a.lift_time and f.land_time > a.land_time]
+            lead = other[-1] if other else None
+            # toe-off: from the landing of the foot ahead (or the end of the rest) to lift-off
+            t0 = max(t_move, lead.land_time) if lead is not None and a.land_time < lead.land_time else t_move
+            t0 = max(t0, a.land_time)
+            swing = b.land_time - a.lift_time
+            window = (t >= t0) & (t <= a.lift_time)
+            if np.any(window) and a.lift_time > t0:
+                pos, rot = _pose(a, int(np.sum(window)))
+                need = least_pitch(hips(com[window], side, reach), pos, rot, reach.toe, 1.0, reach.toe_off_max, reach)
+                share, _, _ = min_jerk((t[window] - t0) / (a.lift_time - t0))
+                peak = _peak(need, share, reach.toe_off_max)
+                if peak > 0:
+                    rolls.append(
+                        Roll(
+                            side,
+                            "toe_off",
+                            reach.toe,
+                            peak,
+                            t0,
+                            a.lift_time,
+                            a.lift_time + reach.toe_off_swing * swing,
+                            a,
+                        )
+                    )
+            # strike: b lands at b.land_time; it rolls flat by the lift of the trailing foot
+            trailing = [f for f in by_side[side.other] if f.land_time <= b.land_time]
+            if not trailing:
+                continue
+            rear = trailing[-1]
+            t1 = rear.lift_time if rear.lift_time is not None else t[-1]
+            window = (t >= b.land_time) & (t <= t1)
+            if not np.any(window) or t1 <= b.land_time:
+                continue
+            down = rear.position[2] - b.position[2] > STEP_DOWN
+            edge, direction = (reach.toe, 1.0) if down else (-reach.heel, -1.0)
+            pos, rot = _pose(b, int(np.sum(window)))
+            need = least_pitch(hips(com[window], side, reach), pos, rot, edge, direction, reach.strike_max, reach)
+            s, _, _ = min_jerk((t[window] - b.land_time) / (t1 - b.land_time))
+            peak = _peak(need, 1.0 - s, reach.strike_max)
+            if peak > 0:
+                rolls.append(
+                    Roll(
+                        side,
+                        "strike",
+                        edge,
+                        direction * peak,
+                        b.land_time - reach.strike_swing * swing,
+                        b.land_time,
+                        t1,
+                        b,
+                    )
+                )
+    return rolls
+
+
+def apply_rolls(
+    rolls: Sequence[Roll],
+    side: Side,
+    t: FloatArray,
+    position: FloatArray,
+    quat: FloatArray,
+    velocity: FloatArray,
+    acceleration: FloatArray,
+    angular_velocity: FloatArray,
+    contact: NDArray[np.bool_],
+) -> tuple[FloatArray, NDArray[np.int8]]:
+    """Add ``side``'s rolls to its flat-foot trajectory in place; returns (pitch, mode) per sample.
+
+    On the foothold the sole rolls about the edge exactly (:func:`planner.reach.rolled`); in the
+    air the same offset and pitch are added to the swing's pose (the swing's orientation R_sw(t)
+    then rotated by R_y(p), the offset taken in the foothold's frame), so the pose is continuous
+    at lift-off and touchdown. Velocities and accelerations are the analytic derivatives.
+    """
+    pitch = np.zeros(len(t))
+    edge_of = np.zeros(len(t))
+    for roll in (r for r in rolls if r.foot is side):
+        sel = np.flatnonzero((t >= roll.t_start) & (t <= roll.t_end))
+        if len(sel) == 0:
+            continue
+        p, dp, ddp = roll.profile(t[sel])
+        r_f = matrix_from_quat(np.array(roll.foothold.quat))
+        e = roll.edge
+        c, s = np.cos(p), np.sin(p)
+        off = np.column_stack([e * (1 - c), np.zeros_like(p), e * s])
+        d_off = np.column_stack([e * s * dp, np.zeros_like(p), e * c * dp])
+        dd_off = np.column_stack([e * (c * dp**2 + s * ddp), np.zeros_like(p), e * (-s * dp**2 + c * ddp)])
+        position[sel] += off @ r_f.T
+        velocity[sel] += d_off @ r_f.T
+        acceleration[sel] += dd_off @ r_f.T
+        r_now = matrices_from_quats(quat[sel])
+        angular_velocity[sel] += r_now[:, :, 1] * dp[:, None]
+        qy = np.column_stack([np.cos(p / 2), np.zeros_like(p), np.sin(p / 2), np.zeros_like(p)])
+        quat[sel] = quat_multiply(quat[sel], qy)
+        pitch[sel] += p
+        edge_of[sel] = np.where(np.abs(p) > _TINY, e, edge_of[sel])
+    mode = np.full(len(t), ContactMode.SWING, dtype=np.int8)
+    mode[contact] = ContactMode.FLAT
+    mode[contact & (np.abs(pitch) > _TINY) & (edge_of > 0)] = ContactMode.TOE
+    mode[contact & (np.abs(pitch) > _TINY) & (edge_of < 0)] = ContactMode.HEEL
+    return pitch, mode
+
+
+__all__ = ["STEP_DOWN", "Roll", "apply_rolls", "plan_rolls"]

@@ -1,0 +1,201 @@
+"""The legs' reach, toe-off and strikes, and the reach CoM surface (planner.reach, planner.rolling,
+planner.reach_surface)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import planner
+from planner.cli import main as planner_main
+from planner.plan import ContactMode
+from planner.presets import build_preset
+from planner.reach import ankles, least_pitch, leg, reach_length, rolled
+from planner.rotations import matrices_from_quats
+from planner.side import Side
+from planner.spec import ReachSpec, SpecError, spec_from_dict, spec_to_dict
+
+# 0.6 m steps at about 0.8 m/s, with start and stop stances half a step long (as the heel-to-toe presets)
+LONG = {
+    "step_length": "0.6",
+    "apex_velocity": "0.63",
+    "com_height": "1.0",
+    "n_steps": "6",
+    "start.foot_x": "-0.3",
+    "stop.foot_x": "3.3",
+}
+
+
+def test_a_straight_leg_reaches_exactly_its_length_and_a_vertical_one_needs_only_the_knee_angle():
+    r = ReachSpec(knee_min=0.0, margin=0.0)
+    assert reach_length(r) == pytest.approx(r.thigh + r.shank, abs=1e-12)
+    ankle = np.array([[0.0, 0.0, 0.0]])
+    hip = np.array([[0.0, 0.0, r.thigh + r.shank]])
+    slack, dorsi = leg(hip, ankle, np.eye(3)[None], r)
+    assert slack[0] == pytest.approx(0.0, abs=1e-12) and dorsi[0] == pytest.approx(0.0, abs=1e-6)
+    # a knee bent by 2a with thigh = shank puts the shank a forward of the hip-ankle line
+    eq = ReachSpec(thigh=0.45, shank=0.45)
+    a = 0.3
+    hip = np.array([[0.0, 0.0, 0.9 * math.cos(a)]])
+    _, dorsi = leg(hip, ankle, np.eye(3)[None], eq)
+    assert dorsi[0] == pytest.approx(a, abs=1e-9)
+
+
+def test_a_rolled_sole_keeps_its_edge_on_the_foothold():
+    rng = np.random.default_rng(0)
+    pos = rng.normal(size=(5, 3))
+    q = rng.normal(size=(5, 4))
+    rot = matrices_from_quats(q)
+    pitch = rng.uniform(-0.5, 0.5, size=5)
+    for edge in (0.12, -0.12):
+        p2, r2 = rolled(pos, rot, edge, pitch)
+        before = pos + rot @ np.array([edge, 0.0, 0.0])
+        after = p2 + r2 @ np.array([edge, 0.0, 0.0])
+        np.testing.assert_allclose(after, before, atol=1e-12)
+        np.testing.assert_allclose(np.einsum("nji,nj->ni", rot, r2[:, :, 1]), np.tile([0, 1, 0], (5, 1)), atol=1e-12)
+
+
+def test_toe_off_relieves_the_trailing_ankle():
+    r = ReachSpec()
+    pos, rot = np.zeros((1, 3)), np.eye(3)[None]
+    hip = np.array([[0.35, 0.0, 0.75]])  # far ahead: a flat foot would dorsiflex past its limit
+    _, flat = leg(hip, ankles(pos, rot, r), rot, r)
+    assert flat[0] > r.dorsiflexion - r.ankle_margin
+    need = least_pitch(hip, pos, rot, r.toe, 1.0, r.toe_off_max, r)
+    assert 0 < need[0] < r.toe_off_max
+    p2, r2 = rolled(pos, rot, r.toe, need)
+    _, rolled_dorsi = leg(hip, ankles(p2, r2, r), r2, r)
+    assert rolled_dorsi[0] <= r.dorsiflexion - r.ankle_margin
+
+
+def _long_flat(**extra: str) -> planner.Plan:
+    return planner.plan(build_preset("flat", overrides={**LONG, "reach.rolling": "true", **extra}))
+
+
+def test_long_steps_roll_heel_to_toe_only_in_double_support_and_the_pose_is_smooth():
+    p = _long_flat()
+    tr = p.trajectory
+    assert tr is not None
+    modes = {s: tr.feet[s].mode for s in Side}
+    assert any((m == ContactMode.TOE).any() for m in modes.values())
+    assert any((m == ContactMode.HEEL).any() for m in modes.values())
+    for side in Side:
+        foot, other = tr.feet[side], tr.feet[side.other]
+        rolling = (foot.mode == ContactMode.TOE) | (foot.mode == ContactMode.HEEL)
+        assert np.all(other.contact[rolling])  # never in single support
+        assert np.all(foot.contact == (foot.mode != ContactMode.SWING))
+        # velocity is the derivative of position, and the sole never jumps
+        dp = np.gradient(foot.position, tr.dt, axis=0)
+        assert np.max(np.abs(dp[1:-1] - foot.velocity[1:-1])) < 2e-3
+        assert np.max(np.linalg.norm(np.diff(foot.position, axis=0), axis=1)) < 0.01
+        # while it rolls on its toe, the toe edge stays on the foothold
+        toe = foot.mode == ContactMode.TOE
+        for hold in (f for f in p.footholds if f.foot is side):
+            on = toe & (tr.t >= hold.land_time) & (tr.t <= (hold.lift_time or np.inf))
+            if on.any():
+                e = foot.position[on] + matrices_from_quats(foot.quat[on]) @ np.array([p.spec.reach.toe, 0, 0])
+                np.testing.assert_allclose(
+                    e, np.tile(np.array(hold.position) + np.array([p.spec.reach.toe, 0, 0]), (len(e), 1)), atol=1e-9
+                )
+
+
+def test_without_rolling_the_long_steps_are_reported_out_of_reach_and_with_it_they_are_not():
+    flat_feet = _long_flat(**{"reach.rolling": "false"})
+    heel_toe = _long_flat()
+    assert flat_feet.trajectory is not None
+    for foot in flat_feet.trajectory.feet.values():
+        assert set(np.unique(foot.mode).tolist()) <= {ContactMode.FLAT, ContactMode.SWING}
+    assert not all(x.ok for x in flat_feet.reach)
+    assert all(x.ok for x in heel_toe.reach)
+    assert all(x.toe_off > 0 for x in heel_toe.reach[1:])
+
+
+def test_the_reach_surface_lowers_the_com_where_a_leg_is_short_and_nowhere_else():
+    fixed = _long_flat(**{"com_height": "1.05", "reach.rolling": "false"})
+    reach = _long_flat(**{"com_height": "1.05", "reach.rolling": "false", "com_surface": '"reach"'})
+    assert min(x.margin for x in fixed.reach) < fixed.spec.reach.margin - 0.005
+    assert min(x.margin for x in reach.reach) >= reach.spec.reach.margin - 1e-6
+    assert reach.info["reach_passes"] >= 2
+    top = max(v[1] for v in reach.surface.vertices)
+    assert top <= 1.05 + 1e-12 and min(v[1] for v in reach.surface.vertices) < 1.05 - 0.01
+
+
+def test_plan_json_names_the_modes_and_the_reach(tmp_path):
+    p = _long_flat()
+    d = json.loads(p.to_json())
+    assert set(d["trajectory"]["left_mode"]) <= {"flat", "toe", "heel", "swing"}
+    assert len(d["trajectory"]["right_pitch"]) == len(d["trajectory"]["t"])
+    assert {"step", "margin", "dorsiflexion", "toe_off", "strike", "ok"} <= set(d["reach"][0])
+
+
+def test_spec_reach_table_round_trips_and_bad_values_name_their_field():
+    spec = build_preset("inclined")
+    assert spec.com_surface == "reach" and spec.reach is not None and spec.reach.rolling
+    assert spec_from_dict(spec_to_dict(spec)) == spec
+    raw = spec_to_dict(build_preset("flat"))
+    raw["reach"] = {"thigh": 0.0, "toe_off_max_deg": 95.0, "rolling": "yes"}
+    with pytest.raises(SpecError) as err:
+        spec_from_dict(raw)
+    text = str(err.value)
+    assert "reach.thigh" in text and "reach.toe_off_max_deg" in text and "reach.rolling" in text
+    raw = spec_to_dict(build_preset("flat"))
+    del raw["reach"]
+    raw["com_surface"] = "reach"
+    with pytest.raises(SpecError, match=r"reach: expected a \[reach\] table"):
+        spec_from_dict(raw)
+
+
+def test_the_presets_fill_the_reach_table_from_the_body():
+    from planner.body import REFERENCE_BODY, Body
+
+    small = Body(0.848, 0.21, 0.087, thigh=0.392, shank=0.394, com_above_hip=0.0856)
+    r = build_preset("flat", body=small).reach
+    assert r is not None and (r.thigh, r.shank, r.com_above_hip) == (0.392, 0.394, 0.0856)
+    assert build_preset("flat").reach.thigh == REFERENCE_BODY.thigh
+    assert not build_preset("flat").reach.rolling and build_preset("flat").com_surface == "fixed"
+
+
+def test_planner_check_prints_the_reach_and_strict_fails_on_a_step_out_of_reach(tmp_path, capsys):
+    spec_path = tmp_path / "long.toml"
+    assert (
+        planner_main(
+            ["preset", "flat", "--out", str(spec_path), *[a for k, v in LONG.items() for a in ("--set", f"{k}={v}")]]
+        )
+        == 0
+    )
+    capsys.readouterr()
+    assert planner_main(["check", str(spec_path), "--json", str(tmp_path / "c.json")]) == 0
+    out = capsys.readouterr().out
+    assert "reach: legs 0.895 m hip to ankle" in out and "OUT OF REACH" in out
+    rows = json.loads((tmp_path / "c.json").read_text())["reach"]
+    assert len(rows) == 6 and not all(r["ok"] for r in rows)
+    assert planner_main(["check", str(spec_path), "--strict"]) == 1
+
+
+def test_the_whole_body_controller_refuses_a_rolling_plan_and_names_the_first_rolling_sample():
+    import mujoco
+
+    from controllers.errors import InvalidPlan
+    from controllers.ik import JointTrajectory
+    from controllers.wbc import WholeBodyController
+    from models.robot import DEFAULT_ROBOT
+
+    p = _long_flat()
+    tr = p.trajectory
+    assert tr is not None
+    model = mujoco.MjModel.from_xml_path(str(DEFAULT_ROBOT / "biped.xml"))
+    n = len(tr.t)
+    fake = JointTrajectory(
+        tr.t, np.zeros((n, model.nq)), np.zeros((n, model.nv)), np.zeros((n, model.nv)), None, {}, np.zeros(n, int), 0.0
+    )  # shapes only: the controller refuses before it reads any value
+    first = min(
+        float(tr.t[np.flatnonzero(tr.feet[s].mode == m)[0]])
+        for s in Side
+        for m in (ContactMode.TOE, ContactMode.HEEL)
+        if (tr.feet[s].mode == m).any()
+    )
+    with pytest.raises(InvalidPlan, match=rf"edge from t = {first:.3f} s .*reach.rolling=false"):
+        WholeBodyController(model, p, fake)  # type: ignore[arg-type]
