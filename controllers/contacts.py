@@ -103,6 +103,28 @@ def shared_tangential_map(corners_sole: FloatArray) -> FloatArray:
     return k
 
 
+def edge_tangential_map(corners_sole: FloatArray, on: NDArray[np.bool_]) -> FloatArray:
+    """K_e (12 x 7) of a line contact: only the corners ``on`` the edge push; the shear F_t is
+    shared equally between them and the yaw moment M_z about the edge midpoint e in proportion to
+    each one's lever, t_i = F_t / 2 + M_z (z x (c_i - e)) / sum_j |c_j - e|^2; every corner's
+    normal force is still its own variable (the caller bounds the others' to zero).
+    """
+    c = np.asarray(corners_sole, dtype=float)
+    on = np.asarray(on, dtype=bool)
+    rel = c - c[on].mean(axis=0)
+    lever = float(np.sum(rel[on, 0] ** 2 + rel[on, 1] ** 2))
+    share = 1.0 / int(np.count_nonzero(on))
+    k = np.zeros((FORCE_DIM * CORNERS, CONTACT_VARIABLES))
+    for i in range(CORNERS):
+        row = FORCE_DIM * i
+        k[row + 2, i] = 1.0
+        if on[i]:
+            k[row, CORNERS] = k[row + 1, CORNERS + 1] = share
+            k[row, CORNERS + 2] = -rel[i, 1] / lever
+            k[row + 1, CORNERS + 2] = rel[i, 0] / lever
+    return k
+
+
 def local_wrench_map(corners_sole: FloatArray) -> FloatArray:
     """E (6 x 7): the foot's wrench about the site, in the force frame, w = E v = G_0 K v."""
     c = np.asarray(corners_sole, dtype=float)

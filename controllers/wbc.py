@@ -26,9 +26,11 @@ from controllers.contacts import (
     FORCE_DIM,
     PYRAMID_ROWS,
     ContactSensor,
+    edge_tangential_map,
     local_wrench_map,
     pyramid_matrix,
     shared_tangential_map,
+    wrench_matrix,
 )
 from controllers.errors import InvalidPlan
 from controllers.ik import JointTrajectory
@@ -37,7 +39,8 @@ from controllers.qp_backend import QPSettings, QPSolution, SparseQP
 from controllers.references import SIDES, build_references
 from controllers.schedule import ContactSchedule, FootPhase, ScheduleConfig
 from controllers.tasks import PDGains, jacobian_rate_product, orientation_error
-from models.contract import FREE_DOFS
+from models.contract import CORNERS as CONTACT_CORNERS
+from models.contract import FREE_DOFS, HEEL_CORNERS, TOE_CORNERS
 from models.robot import RobotDescription, describe_robot
 from planner.body import REFERENCE_BODY
 from planner.plan import ContactMode, Plan
@@ -60,6 +63,17 @@ _STRUCTURAL = 1e-12  # |entry| below which a constant matrix entry is structural
 REFERENCE_WEIGHT = 70.0 * 9.81  # [N] models/biped's weight, for which the weights below were chosen
 REFERENCE_LEG = REFERENCE_BODY.leg_length  # [m] its leg length, hip to sole
 LEG_ROUNDING = 6  # decimals (1 um) of the leg length in the moment scale (makes models/biped's exactly 1)
+
+
+@dataclass(frozen=True)
+class _RollMaps:
+    """A line contact's constant maps (:meth:`WholeBodyController._prepare_rolling`)."""
+
+    corner_map: FloatArray  # (12, 7) K_e S_v
+    friction: FloatArray  # (32, 7) its friction rows
+    cost: FloatArray  # (7, 7) its contact cost block
+    mid: FloatArray  # (3,) the edge midpoint in the sole frame
+    on: NDArray[np.bool_]  # (4,) corners on the edge
 
 
 @dataclass(frozen=True)
@@ -297,7 +311,17 @@ class WholeBodyController:
     2. torque limits (12): tau_min - h_j ≤ M_j a - Σ_s (J_sᵀ R6_s E S_v)_j v̂_s ≤ tau_max - h_j,
        from the actuators' ctrlrange (times gear);
     3. stance soles (6 per foot): J_s a = -J̇_s q̇ - k_v J_s q̇ (a stance sole does not accelerate;
-       a small damping of its measured 6-D velocity); free (±inf) for a swing foot;
+       a small damping of its measured 6-D velocity); free (±inf) for a swing foot. A sole the
+       plan rolls about its toe or heel edge (``ContactMode.TOE``/``HEEL``, :mod:`planner.rolling`)
+       is a *line contact*: its edge midpoint e does not accelerate, J_e a = -J̇_e q̇ - k_v J_e q̇
+       (3 rows, ``mj_jac``/``mj_jacDot`` at e), nor does it turn about its own x and z axes,
+       R_Sᵀ (J_r a + J̇_r q̇) = -k_v ω_S (2 rows; the pitch row is free), its pitch follows the sole
+       orientation task (weight ``swing_orientation``), only the edge's two corners push (the
+       others' normal forces bounded to 0, shear and yaw shared by the two:
+       :func:`controllers.contacts.edge_tangential_map`), and its wrench columns use the corners
+       where the rolled sole puts them, G(R_S, c, R_F). A stance foot the plan has in the air (an
+       early touchdown, a late lift-off) takes the mode of its foothold's first or last planned
+       contact sample;
     4. friction (32 per foot): inscribed 8-sided pyramids cos(j pi/4) t_i,1 + sin(j pi/4) t_i,2
        ≤ mu_qp cos(pi/8) f_n,i (j = 0..7) of every corner force phi = K S_v v̂,
        mu_qp = friction_safety · mu_terrain ≤ mu_terrain;
@@ -392,16 +416,6 @@ class WholeBodyController:
             )
         if not np.allclose(jt.t, tr.t):
             raise InvalidPlan("joint trajectory time grid differs from the plan's; hint: run solve_plan(model, plan)")
-        for side, foot in tr.feet.items():
-            rolling = np.flatnonzero((foot.mode == ContactMode.TOE) | (foot.mode == ContactMode.HEEL))
-            if len(rolling):
-                k = int(rolling[0])
-                raise InvalidPlan(
-                    f"plan {plan.spec.name!r} rolls the {side.value} sole about its "
-                    f"{ContactMode(int(foot.mode[k])).label} edge from t = {tr.t[k]:.3f} s (heel-to-toe, "
-                    "planner.rolling); the whole-body QP tracks flat soles only so far; hint: "
-                    "--set reach.rolling=false keeps the feet flat"
-                )
 
     def _prepare_problem(self) -> None:
         m, robot = self.model, self.robot
@@ -423,6 +437,7 @@ class WholeBodyController:
         weight = robot.weight
         self._s_v = np.array([weight / (2 * CORNERS)] * CORNERS + [weight / 2] * 2 + [weight / 2 * _MOMENT_ARM])
         self._corner_map = [shared_tangential_map(robot.feet[s].sole.corners) * self._s_v for s in SIDES]  # (12, 7)
+        self._cur_corner_map = list(self._corner_map)
         self._wrench_map = [local_wrench_map(robot.feet[s].sole.corners) * self._s_v for s in SIDES]  # (6, 7)
         pyramid = pyramid_matrix(self.mu_qp)
         fric_rows = [pyramid @ k for k in self._corner_map]
@@ -455,8 +470,9 @@ class WholeBodyController:
         self._qvec = np.zeros(self.n)
         self._l = np.zeros(self.m)
         self._u = np.zeros(self.m)
+        self._fric_flat = [np.where(a_mask[self._r_fric[i], self._c_w[i]], fric_rows[i], 0.0) for i in range(2)]
         for i in range(2):
-            self._A[self._r_fric[i], self._c_w[i]] = np.where(a_mask[self._r_fric[i], self._c_w[i]], fric_rows[i], 0.0)
+            self._A[self._r_fric[i], self._c_w[i]] = self._fric_flat[i]
             self._A[self._r_norm[i], self._c_w[i]] = np.where(a_mask[self._r_norm[i], self._c_w[i]], norm_rows[i], 0.0)
             self._l[self._r_fric[i]] = -np.inf
             self._u[self._r_fric[i]] = 0.0
@@ -476,6 +492,9 @@ class WholeBodyController:
         self._w[6:9] = w.torso
         self._w[self._k_post] = w.posture
         self._w_swing = np.array([w.swing_position] * 3 + [w.swing_orientation] * 3)
+        self._w_roll = np.array([0.0] * 3 + [w.swing_orientation] * 3)  # a rolling sole: its pitch task
+        self._jp_e, self._jr_e = np.zeros((3, nv)), np.zeros((3, nv))
+        self._jdp_e, self._jdr_e = np.zeros((3, nv)), np.zeros((3, nv))
         # contact cost per foot: diag(normal per corner, tangential, yaw) + moment Σ (M_x² + M_y²)
         reg = np.array([w.normal_force] * CORNERS + [w.tangential_force] * 2 + [w.yaw_moment])
         tilt = self._wrench_map[0][3:5]  # M_x, M_y rows (identical for both feet)
@@ -483,6 +502,7 @@ class WholeBodyController:
         mode[:CORNERS] = np.array([1.0, -1.0, -1.0, 1.0]) / 2 * self._s_v[:CORNERS]
         base = np.diag(reg * self._s_v**2) + w.moment * (tilt.T @ tilt) + w.internal_force * np.outer(mode, mode)
         self._contact_p = base
+        self._prepare_rolling(pyramid, reg, a_mask)
         self._w_normal = w.normal_force * self._s_v[0] ** 2  # per scaled unit^2
         self._load = robot.total_mass
         self._gravity = float(np.linalg.norm(robot.gravity))
@@ -512,6 +532,64 @@ class WholeBodyController:
         self._zero_forces = MappingProxyType({s: np.zeros(3) for s in SIDES})
         self._zero_corners = MappingProxyType({s: np.zeros((CORNERS, 3)) for s in SIDES})
         self._nan_margin = MappingProxyType({s: np.full(CORNERS, np.nan) for s in SIDES})
+
+    def _prepare_rolling(self, pyramid: FloatArray, reg: FloatArray, a_mask: NDArray[np.bool_]) -> None:
+        """Line contacts of a foot rolling about its toe or heel edge (:mod:`controllers.contacts`).
+
+        Per foot and edge: the corner map K_e (the shear and the yaw moment about the edge's
+        midpoint shared by its two corners, the other corners carrying nothing), its friction
+        rows, its cost block (no internal mode; the tilting moment about the edge midpoint), the
+        edge midpoint in the sole frame, and which corners are on the edge. Everything fits the
+        flat foot's sparsity pattern (checked), so OSQP's pattern stays fixed.
+        """
+        w = self.weights
+        self._roll: dict[tuple[int, int], _RollMaps] = {}
+        plan_modes = self.plan.trajectory.feet if self.plan.trajectory is not None else {}
+        self._modes = [np.asarray(plan_modes[s].mode) for s in SIDES]
+        self._hold_modes = [self._foothold_modes(i) for i in range(2)]
+        for i, side in enumerate(SIDES):
+            sole = self.robot.feet[side].sole
+            for mode, names in ((ContactMode.TOE, TOE_CORNERS), (ContactMode.HEEL, HEEL_CORNERS)):
+                on = np.array([n in names for n in CONTACT_CORNERS])
+                k_e = edge_tangential_map(sole.corners, on) * self._s_v
+                fric = pyramid @ k_e
+                mask = a_mask[self._r_fric[i], self._c_w[i]]
+                if np.any(np.abs(fric[~mask]) > _STRUCTURAL):
+                    raise InvalidPlan("internal: a line contact's friction rows leave the flat foot's sparsity pattern")
+                mid = sole.corners[on].mean(axis=0)
+                tilt = (wrench_matrix(np.eye(3), sole.corners - mid, np.eye(3)) @ k_e)[3:5]
+                p = np.diag(reg * self._s_v**2) + w.moment * (tilt.T @ tilt)
+                self._roll[(i, int(mode))] = _RollMaps(k_e, np.where(mask, fric, 0.0), p, mid, on)
+
+    def _foothold_modes(self, i: int) -> dict[int, tuple[int, int, int, int]]:
+        """Per foothold of foot i (by id): (land sample, its mode, last contact sample, its mode)."""
+        tr = self.plan.trajectory
+        out: dict[int, tuple[int, int, int, int]] = {}
+        if tr is None:
+            return out
+        modes = self._modes[i]
+        for f in self.plan.footholds:
+            if f.foot is not SIDES[i]:
+                continue
+            a = min(int(np.searchsorted(tr.t, f.land_time - 1e-9)), len(tr.t) - 1)
+            b = len(tr.t) - 1 if f.lift_time is None else max(int(np.searchsorted(tr.t, f.lift_time + 1e-9)) - 1, a)
+            out[id(f)] = (a, int(modes[a]), b, int(modes[b]))
+        return out
+
+    def contact_mode(self, i: int, k: int, phase: FootPhase) -> ContactMode:
+        """The contact mode foot i tracks at sample k: the plan's; for a stance foot the plan
+        has in the air (an early touchdown, a late lift-off), that of its foothold's first or
+        last planned contact sample.
+        """
+        if not phase.stance:
+            return ContactMode.SWING
+        m = int(self._modes[i][k])
+        if m == ContactMode.SWING:
+            a, m_a, _, m_b = self._hold_modes[i][id(phase.foothold)]
+            m = m_a if k < a else m_b
+            if m == ContactMode.SWING:
+                m = ContactMode.FLAT
+        return ContactMode(m)
 
     # ------------------------------------------------------------------ state
 
@@ -623,6 +701,22 @@ class WholeBodyController:
             A[:nv, self._c_w[i]] = -(self._jt[i] @ (rot6 @ self._wrench_map[i]))
             rows_k, con, nrm = self._k_swing[i], self._r_con[i], self._r_norm[i]
             jdot_qd = feet_jdot_qd[WRENCH * i : WRENCH * (i + 1)]
+            mode = self.contact_mode(i, k, phase)
+            roll = self._roll.get((i, int(mode)))
+            if roll is not None:
+                self._roll_rows(i, roll, data, r_force, tqd[rows_k], qd)
+                self._w[rows_k] = self._w_roll
+                b[rows_k] = self._swing_reference(i, phase, k, t, data, tqd[rows_k]) - jdot_qd
+                weights = roll.cost
+                lift = phase.foothold.lift_time
+                if lift is not None and cfg.unload_time > 0 and t > lift - cfg.unload_time:
+                    weights = weights + self._unload_p * min((t - lift + cfg.unload_time) / cfg.unload_time, 1.0)
+                self._P[self._p_block[i]] = weights
+                self._qvec[self._normals[i]] = np.where(roll.on, -2.0 * share * self._w_normal, 0.0)
+                continue
+            if self._cur_corner_map[i] is not self._corner_map[i]:  # back from a line contact
+                self._cur_corner_map[i] = self._corner_map[i]
+                self._A[self._r_fric[i], self._c_w[i]] = self._fric_flat[i]
             if phase.stance:
                 lo[con] = -jdot_qd - cfg.stance_damping * tqd[rows_k]
                 up[con] = lo[con]
@@ -657,6 +751,43 @@ class WholeBodyController:
         pqq.flat[:: nv + 1] += self.weights.qdd
         self._P[:nv, :nv] = pqq
         self._qvec[:nv] = -(wt.T @ b)
+
+    def _roll_rows(
+        self, i: int, roll: _RollMaps, data: mujoco.MjData, r_force: FloatArray, twist: FloatArray, qd: FloatArray
+    ) -> None:
+        """Constraint rows, wrench columns, friction rows and force bounds of foot i in line
+        contact (class docstring): its edge midpoint does not accelerate (3 rows), nor does the
+        sole turn about its own x and z axes (2 rows, in the sole frame); its pitch about the edge
+        is left to the sole orientation task; only the edge's corners push.
+        """
+        m, cfg, A, lo, up = self.model, self.config, self._A, self._l, self._u
+        nv = self._nv
+        site, body = self._sites[i], self._bodies[i]
+        r_s = data.site_xmat[site].reshape(3, 3)
+        point = data.site_xpos[site] + r_s @ roll.mid
+        jp, jr, jdp, jdr = self._jp_e, self._jr_e, self._jdp_e, self._jdr_e
+        mujoco.mj_jac(m, data, jp, jr, point, body)
+        mujoco.mj_jacDot(m, data, jdp, jdr, point, body)
+        con = self._r_con[i]
+        rows = A[con, :nv]
+        rows[:3] = jp
+        rows[3:] = r_s.T @ jr
+        A[con, :nv] = rows
+        v_edge = jp @ qd
+        w_sole = r_s.T @ twist[3:]
+        bound = np.empty(WRENCH)
+        bound[:3] = -(jdp @ qd) - cfg.stance_damping * v_edge
+        bound[3:] = -(r_s.T @ (jdr @ qd)) - cfg.stance_damping * w_sole
+        lo[con], up[con] = bound, bound
+        lo[con.start + 4], up[con.start + 4] = -np.inf, np.inf  # pitch about the edge: free
+        nrm = self._r_norm[i]
+        lo[nrm] = np.where(roll.on, self._fn_lo, 0.0)
+        up[nrm] = np.where(roll.on, self._fn_hi, 0.0)
+        g_world = wrench_matrix(r_s, self.robot.feet[SIDES[i]].sole.corners, r_force) @ roll.corner_map
+        A[:nv, self._c_w[i]] = -(self._jt[i] @ g_world)
+        if self._cur_corner_map[i] is not roll.corner_map:
+            self._cur_corner_map[i] = roll.corner_map
+            A[self._r_fric[i], self._c_w[i]] = roll.friction
 
     def _swing_reference(
         self, i: int, phase: FootPhase, k: int, t: float, data: mujoco.MjData, twist: FloatArray
@@ -723,7 +854,7 @@ class WholeBodyController:
         ctrl = self.robot.torque_to_ctrl(tau)
         if sol is not None and sol.x is not None:
             x = sol.x
-            phi = [(self._corner_map[i] @ x[self._c_w[i]]).reshape(CORNERS, FORCE_DIM) for i in range(2)]
+            phi = [(self._cur_corner_map[i] @ x[self._c_w[i]]).reshape(CORNERS, FORCE_DIM) for i in range(2)]
             fn = np.array([p[:, 2] for p in phi])
             ft = np.array([np.sqrt(p[:, 0] ** 2 + p[:, 1] ** 2) for p in phi])
             loaded = fn > _LOADED * self.config.min_normal_force

@@ -43,6 +43,7 @@ from planner.quintic import Quintic
 from planner.reach import sample_legs, step_reach
 from planner.reach_surface import MAX_PASSES, ReachSurface, shortfalls
 from planner.rolling import Roll, apply_rolls, plan_rolls
+from planner.rotations import matrices_from_quats
 from planner.side import Side
 from planner.spec import GaitSpec
 from planner.stance import stance_junction
@@ -202,6 +203,8 @@ class _Planner:
     def _planned_steps(self) -> tuple[PlannedStep, ...]:
         out = []
         for st in self.steps:
+            if not math.isfinite(st.apex_time):  # a failed run's step whose timing never came
+                continue
             x = self.xs[st.index]
             info = (
                 None
@@ -389,9 +392,7 @@ class _Planner:
             lateral_with_windows=float(np.max(np.abs(vxy[moving, 1]))),
         )
         footholds = self._footholds(windows, start_y, stop_y)
-        if spec.reach is not None and spec.reach.rolling:
-            self.rolls = plan_rolls(footholds, t, com, spec.reach, self.t_move)
-        feet = self._feet(t, footholds)
+        feet = self._feet(t, footholds, com)
         start = Stance(
             foot=first.foot.other,
             position=footholds[0].position,
@@ -454,8 +455,9 @@ class _Planner:
         out.append(place(self.steps[-1].foot.other, self.stop_x, stop_y, self.t_junction_stop, None, None))
         return tuple(out)
 
-    def _feet(self, t: FloatArray, footholds: tuple[Foothold, ...]) -> dict[Side, FootTrajectory]:
-        feet: dict[Side, FootTrajectory] = {}
+    def _feet(self, t: FloatArray, footholds: tuple[Foothold, ...], com: FloatArray) -> dict[Side, FootTrajectory]:
+        """Flat-foot sole trajectories (footholds and swings), then the rolls planned on them."""
+        flat: dict[Side, tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]] = {}
         for side in (Side.LEFT, Side.RIGHT):
             mine = [f for f in footholds if f.foot is side]
             pos = np.empty((len(t), 3))
@@ -492,6 +494,13 @@ class _Planner:
                 )
                 contact[lift:land] = False
                 begin = land
+            flat[side] = (pos, quat, vel, acc, omega, contact)
+        spec = self.spec
+        if spec.reach is not None and spec.reach.rolling:
+            poses = {side: (flat[side][0], matrices_from_quats(flat[side][1]), flat[side][5]) for side in flat}
+            self.rolls = plan_rolls(footholds, t, com, spec.reach, self.t_move, poses)
+        feet: dict[Side, FootTrajectory] = {}
+        for side, (pos, quat, vel, acc, omega, contact) in flat.items():
             pitch, mode = apply_rolls(self.rolls, side, t, pos, quat, vel, acc, omega, contact)
             mode.setflags(write=False)
             feet[side] = FootTrajectory(

@@ -163,7 +163,8 @@ class StepReach:
 
     Attributes:
         step: the step index.
-        margin: the least slack L - d of any foot in contact, m (the plan wants >= ``reach.margin``).
+        margin: the least slack L - d of either leg, in contact or swinging, m (the plan wants >=
+            ``reach.margin``).
         time: when it occurs, s; foot: whose leg.
         dorsiflexion: the largest ankle dorsiflexion of a foot in contact, rad (< 0: plantarflexion).
         plantarflexion: the largest plantarflexion of a foot in contact, rad.

@@ -90,11 +90,13 @@ def least_pitch(
     direction: float,
     cap: float,
     r: ReachSpec,
+    ankle: NDArray[np.bool_] | None = None,
     grid: int = 31,
 ) -> FloatArray:
     """Per sample, the least |pitch| in [0, cap] (sign ``direction``) of a sole rolled about
     ``edge`` at which the leg keeps ``margin`` of slack and the ankle stays ``ankle_margin``
-    inside both limits; ``cap`` where none does. Sampled on ``grid`` pitches (1 deg for 30 deg).
+    inside both limits (only where ``ankle`` is True, default everywhere: a swinging ankle is
+    free); ``cap`` where none does. Sampled on ``grid`` pitches (1 deg for 30 deg).
     """
     n = len(hip)
     if n == 0:
@@ -103,19 +105,19 @@ def least_pitch(
     rep = (grid, 1)
     pos, rot = rolled(np.tile(position, rep), np.tile(rotation, (grid, 1, 1)), edge, np.repeat(direction * pitches, n))
     slack, dorsi = leg(np.tile(hip, rep), ankles(pos, rot, r), rot, r)
-    ok = (
-        (slack >= r.margin)
-        & (dorsi <= r.dorsiflexion - r.ankle_margin)
-        & (dorsi >= -(r.plantarflexion - r.ankle_margin))
-    ).reshape(grid, n)
+    in_limits = (dorsi <= r.dorsiflexion - r.ankle_margin) & (dorsi >= -(r.plantarflexion - r.ankle_margin))
+    if ankle is not None:
+        in_limits |= ~np.tile(np.asarray(ankle, dtype=bool), grid)
+    ok = ((slack >= r.margin) & in_limits).reshape(grid, n)
     first = np.argmax(ok, axis=0)
     found = ok[first, np.arange(n)]
     return np.where(found, pitches[first], cap)
 
 
 def sample_legs(tr: Trajectory, r: ReachSpec) -> dict[Side, tuple[FloatArray, FloatArray, FloatArray]]:
-    """Per side, (slack, dorsiflexion, hip - ankle (N, 3)) at every sample; NaN where the foot
-    swings. Sole poses are the trajectory's (rolled where it rolls).
+    """Per side, (slack, dorsiflexion, hip - ankle (N, 3)) at every sample (the dorsiflexion NaN
+    where the foot swings: a swinging ankle is free, but its leg must reach the planned sole at the
+    ends of the swing). Sole poses are the trajectory's (rolled where it rolls).
     """
     out = {}
     for side in Side:
@@ -125,8 +127,7 @@ def sample_legs(tr: Trajectory, r: ReachSpec) -> dict[Side, tuple[FloatArray, Fl
         ankle = ankles(foot.position, rot, r)
         slack, dorsi = leg(hip, ankle, rot, r)
         swing = np.asarray(foot.mode) == ContactMode.SWING
-        slack[swing] = np.nan
-        dorsi[swing] = np.nan
+        dorsi[swing] = np.nan  # a swinging foot's ankle is free; its leg must still reach
         out[side] = (slack, dorsi, hip - ankle)
     return out
 
@@ -154,8 +155,9 @@ def step_reach(
             i = int(np.nanargmin(s))
             if s[i] < best[0]:
                 best = (float(s[i]), float(tr.t[sel][i]), side)
-            dorsi_max = max(dorsi_max, float(np.nanmax(d)))
-            plantar_max = max(plantar_max, float(np.nanmax(-d)))
+            if np.isfinite(d).any():  # the foot is in contact somewhere in the span
+                dorsi_max = max(dorsi_max, float(np.nanmax(d)))
+                plantar_max = max(plantar_max, float(np.nanmax(-d)))
         toe_off = max((p for kind, tp, p in rolls if kind == "toe_off" and lo <= tp < hi), default=0.0)
         strike = next((p for kind, tp, p in rolls if kind == "strike" and tp == lands[k]), 0.0)
         ok = (

@@ -12,7 +12,7 @@ Vertices (the skeleton; corners are blended by ``surface_blend`` as for any surf
   are at least two ``surface_blend`` apart (a segment without one is lowered at both ends; the
   blend is narrowed to the shortest segment where one is shorter than it).
 
-The planner then runs on the surface, and wherever a foot in contact (toe-off and strikes
+The planner then runs on the surface, and wherever a foot, in contact or swinging (toe-off and strikes
 counted, :mod:`planner.rolling`) has less slack than ``margin`` the surface is lowered locally
 by the vertical drop that restores it, dz = v_z - sqrt((L - margin)^2 - v_x^2 - v_y^2) (v the
 hip-ankle vector): by the mid vertex of the segment when the sample lies in the middle half of
@@ -148,7 +148,7 @@ class ReachSurface:
 
 
 def shortfalls(tr_com_x: FloatArray, legs: dict, r: ReachSpec) -> tuple[FloatArray, FloatArray]:
-    """(CoM x, vertical drop needed) at every sample where a foot in contact is short of reach."""
+    """(CoM x, vertical drop needed) at every sample where a foot is short of reach."""
     target = reach_length(r) - r.margin
     xs, drops = [], []
     for slack, _, v in legs.values():

@@ -10,17 +10,23 @@ the quintic window (Eqs. 19-23), which needs no pivot, and the friction check pu
 foot's forces on its edge (:mod:`planner.feasibility`).
 
 * **Toe-off.** The foot that lifts at the end of a double support (and the start stance's rear
-  foot) rolls about its toe from the window's start to lift-off with the minimum-jerk profile
-  p(t) = P s(u), u = (t - t_start) / (t_lift - t_start), and back to flat over the first
-  ``toe_off_swing`` of its swing, p = P (1 - s(u')). P is the least pitch that keeps, at every
+  foot) rolls about its toe from the window's start with the minimum-jerk profile
+  p(t) = P s(u), u = (t - t_start) / (t_peak - t_start), through lift-off to its peak at
+  ``toe_off_peak`` of the swing (the foot keeps turning about its toe as it leaves the ground, so
+  the ankle rises towards the hip instead of the knee straightening), and back to flat by
+  ``toe_off_swing`` of the swing, p = P (1 - s(u')). P is the least pitch that keeps, at every
   sample of the window, the leg's slack >= ``margin`` and the ankle ``ankle_margin`` inside its
   limits (:func:`planner.reach.least_pitch`), capped at ``toe_off_max``; 0 when the flat foot
-  needs none (then nothing changes).
+  needs none (then nothing changes). The roll starts as late in the window as that allows (the
+  latest of 12 starts between the need's onset and the window's start whose pitch covers the
+  need): a foot on its toe has no heel to push from, so the double support keeps its whole
+  support polygon for as long as it can.
 * **Heel strike / toe strike.** The foot that lands at a window's start builds up a pitch over
   the last ``strike_swing`` of its swing and rolls flat over the window, p = P (1 - s(u)): about
   its heel (toes up), or about its toe on a step down of more than :data:`STEP_DOWN` (the
   landing foothold that much below the trailing one), with P the least pitch the leading leg
-  needs in the window, capped at ``strike_max``.
+  needs in the window, capped at ``strike_max``; it is flat again as early as that allows (the
+  earliest of 12 ends between the need's end and the trailing foot's lift-off).
 
 s(u) = 10 u^3 - 15 u^4 + 6 u^5 (zero rate and acceleration at both ends), so the sole pose is
 C2 through lift-off and touchdown.
@@ -29,7 +35,7 @@ C2 through lift-off and touchdown.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,10 +94,6 @@ class Roll:
         return p, dp, ddp
 
 
-def _pose(hold: Foothold, n: int) -> tuple[FloatArray, FloatArray]:
-    return np.tile(np.array(hold.position), (n, 1)), np.tile(matrix_from_quat(np.array(hold.quat)), (n, 1, 1))
-
-
 def _peak(need: FloatArray, share: FloatArray, cap: float) -> float:
     """Least P with P share_i >= need_i for every sample (capped)."""
     want = need > _TINY
@@ -102,15 +104,39 @@ def _peak(need: FloatArray, share: FloatArray, cap: float) -> float:
     return float(min(cap, np.max(ratio)))
 
 
+_CANDIDATES = 12  # roll starts (toe-off) or ends (strike) tried, from the latest / earliest
+
+
+def _first_need(t: FloatArray, need: FloatArray, lift: float) -> float:
+    """When the need for a toe-off begins (the lift-off if it never does before)."""
+    i = np.flatnonzero(need > _TINY)
+    return float(min(t[i[0]], lift)) if len(i) else lift
+
+
+def _last_need(t: FloatArray, need: FloatArray, land: float) -> float:
+    """When the need for a strike ends (the touchdown if it never does after)."""
+    i = np.flatnonzero(need > _TINY)
+    return float(max(t[i[-1]], land)) if len(i) else land
+
+
+def _candidates(bound: float, need: float) -> FloatArray:
+    """Roll starts (or ends) from the one nearest the need's onset (or end) back to ``bound``."""
+    return np.linspace(need, bound, _CANDIDATES)
+
+
 def plan_rolls(
     footholds: Sequence[Foothold],
     t: FloatArray,
     com: FloatArray,
     reach: ReachSpec,
     t_move: float,
+    flat: Mapping[Side, tuple[FloatArray, FloatArray, NDArray[np.bool_]]],
 ) -> list[Roll]:
     """The rolls of a plan (module docstring): its footholds in time order, the sample times, the
-    CoM samples (N, 3), and ``t_move``, when the start stance stops resting.
+    CoM samples (N, 3), ``t_move``, when the start stance stops resting, and per side the flat
+    feet's sole positions (N, 3), rotations (N, 3, 3) and contact (N,) (footholds and swings).
+    The pitches are chosen over every sample the roll covers, the swing's included (there the edge
+    is taken on the swinging sole, and only the leg's reach counts: a swinging ankle is free).
     """
     rolls: list[Roll] = []
     by_side = {side: [f for f in footholds if f.foot is side] for side in Side}
@@ -125,53 +151,52 @@ def plan_rolls(
             t0 = max(t_move, lead.land_time) if lead is not None and a.land_time < lead.land_time else t_move
             t0 = max(t0, a.land_time)
             swing = b.land_time - a.lift_time
-            window = (t >= t0) & (t <= a.lift_time)
+            t_peak = a.lift_time + reach.toe_off_peak * swing
+            t_end = a.lift_time + reach.toe_off_swing * swing
+            window = (t >= t0) & (t <= t_end)
             if np.any(window) and a.lift_time > t0:
-                pos, rot = _pose(a, int(np.sum(window)))
-                need = least_pitch(hips(com[window], side, reach), pos, rot, reach.toe, 1.0, reach.toe_off_max, reach)
-                share, _, _ = min_jerk((t[window] - t0) / (a.lift_time - t0))
-                peak = _peak(need, share, reach.toe_off_max)
-                if peak > 0:
-                    rolls.append(
-                        Roll(
-                            side,
-                            "toe_off",
-                            reach.toe,
-                            peak,
-                            t0,
-                            a.lift_time,
-                            a.lift_time + reach.toe_off_swing * swing,
-                            a,
-                        )
-                    )
+                pos, rot, on = flat[side][0][window], flat[side][1][window], flat[side][2][window]
+                need = least_pitch(
+                    hips(com[window], side, reach), pos, rot, reach.toe, 1.0, reach.toe_off_max, reach, on
+                )
+                tw = t[window]
+                best: Roll | None = None
+                for start in _candidates(t0, _first_need(tw, need, a.lift_time)):
+                    shape = Roll(side, "toe_off", reach.toe, 1.0, start, t_peak, t_end, a).profile(tw)[0]
+                    peak = _peak(need, shape, reach.toe_off_max)
+                    if peak <= 0 or np.all(peak * shape >= need - _TINY):
+                        best = Roll(side, "toe_off", reach.toe, peak, start, t_peak, t_end, a) if peak > 0 else None
+                        break
+                    best = best or Roll(side, "toe_off", reach.toe, peak, t0, t_peak, t_end, a)
+                if best is not None:
+                    rolls.append(best)
             # strike: b lands at b.land_time; it rolls flat by the lift of the trailing foot
             trailing = [f for f in by_side[side.other] if f.land_time <= b.land_time]
             if not trailing:
                 continue
             rear = trailing[-1]
             t1 = rear.lift_time if rear.lift_time is not None else t[-1]
-            window = (t >= b.land_time) & (t <= t1)
+            t_start = b.land_time - reach.strike_swing * swing
+            window = (t >= t_start) & (t <= t1)
             if not np.any(window) or t1 <= b.land_time:
                 continue
             down = rear.position[2] - b.position[2] > STEP_DOWN
             edge, direction = (reach.toe, 1.0) if down else (-reach.heel, -1.0)
-            pos, rot = _pose(b, int(np.sum(window)))
-            need = least_pitch(hips(com[window], side, reach), pos, rot, edge, direction, reach.strike_max, reach)
-            s, _, _ = min_jerk((t[window] - b.land_time) / (t1 - b.land_time))
-            peak = _peak(need, 1.0 - s, reach.strike_max)
-            if peak > 0:
-                rolls.append(
-                    Roll(
-                        side,
-                        "strike",
-                        edge,
-                        direction * peak,
-                        b.land_time - reach.strike_swing * swing,
-                        b.land_time,
-                        t1,
-                        b,
+            pos, rot, on = flat[side][0][window], flat[side][1][window], flat[side][2][window]
+            need = least_pitch(hips(com[window], side, reach), pos, rot, edge, direction, reach.strike_max, reach, on)
+            tw = t[window]
+            best = None
+            for end in _candidates(t1, _last_need(tw, need, b.land_time)):
+                shape = Roll(side, "strike", edge, 1.0, t_start, b.land_time, end, b).profile(tw)[0]
+                peak = _peak(need, shape, reach.strike_max)
+                if peak <= 0 or np.all(peak * shape >= need - _TINY):
+                    best = (
+                        Roll(side, "strike", edge, direction * peak, t_start, b.land_time, end, b) if peak > 0 else None
                     )
-                )
+                    break
+                best = best or Roll(side, "strike", edge, direction * peak, t_start, b.land_time, t1, b)
+            if best is not None:
+                rolls.append(best)
     return rolls
 
 

@@ -36,7 +36,8 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
     ankle_margin_deg = 3.0         # kept from both ankle limits
     toe_off_max_deg = 30.0         # largest toe-off pitch of a trailing foot
     strike_max_deg = 15.0          # largest heel-strike / toe-strike pitch of a landing foot
-    toe_off_swing = 0.3            # share of the swing in which the toe-off pitch returns to 0
+    toe_off_peak = 0.15            # share of the swing at which the toe-off pitch peaks
+    toe_off_swing = 0.5            # share of the swing by which the toe-off pitch is back at 0
     strike_swing = 0.3             # share of the swing in which the strike pitch builds up
     rolling = true                 # false: report the reach only, feet stay flat
 
@@ -272,7 +273,9 @@ class ReachSpec:
         ankle_margin: kept from both ankle limits, rad.
         toe_off_max: largest toe-off pitch, rad.
         strike_max: largest heel- or toe-strike pitch, rad.
-        toe_off_swing: share of the swing over which a toe-off pitch returns to zero.
+        toe_off_peak: share of the swing at which a toe-off pitch peaks (the foot keeps rolling
+            up about its toe as it leaves the ground, which lifts the ankle towards the hip).
+        toe_off_swing: share of the swing by which a toe-off pitch is back at zero.
         strike_swing: share of the swing over which a strike pitch builds up.
         rolling: plan toe-off and strikes; False: feet stay flat, the reach is only reported.
     """
@@ -294,7 +297,8 @@ class ReachSpec:
     ankle_margin: float = math.radians(3.0)
     toe_off_max: float = math.radians(30.0)
     strike_max: float = math.radians(15.0)
-    toe_off_swing: float = 0.3
+    toe_off_peak: float = 0.15
+    toe_off_swing: float = 0.5
     strike_swing: float = 0.3
     rolling: bool = True
 
@@ -313,6 +317,7 @@ _REACH_KEYS = (
     "nominal_height",
     "least_height",
     *(f"{a}_deg" for a in _REACH_ANGLES),
+    "toe_off_peak",
     "toe_off_swing",
     "strike_swing",
     "rolling",
@@ -673,8 +678,8 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
             t, f"{key}_deg", "reach", None, lo=0.0, hi=90.0, lo_open=key != "ankle_margin", hi_open=True, unit="deg"
         )
         values[key] = getattr(d, key) if deg is None else math.radians(deg)
-    for key in ("toe_off_swing", "strike_swing"):
-        values[key] = r.number(t, key, "reach", getattr(d, key), lo=0.0, hi=1.0, lo_open=True)
+    for key in ("toe_off_peak", "toe_off_swing", "strike_swing"):
+        values[key] = r.number(t, key, "reach", getattr(d, key), lo=0.0, hi=1.0, lo_open=key != "toe_off_peak")
     rolling = t.get("rolling", True)
     if not isinstance(rolling, bool):
         r.problem("reach.rolling", rolling, "true or false")
@@ -683,6 +688,12 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
     if any(v is None for k, v in values.items() if k != "nominal_height"):
         return None
     out = ReachSpec(**values)
+    if out.toe_off_peak >= out.toe_off_swing:
+        r.problem("reach.toe_off_peak", out.toe_off_peak, f"a share < reach.toe_off_swing = {out.toe_off_swing:g}")
+    if out.toe_off_swing + out.strike_swing > 1.0:
+        r.problem(
+            "reach.strike_swing", out.strike_swing, "at most 1 - reach.toe_off_swing", "the two rolls share a swing"
+        )
     if out.nominal_height is not None and out.nominal_height < out.least_height:
         r.problem(
             "reach.nominal_height", out.nominal_height, f"a number >= reach.least_height = {out.least_height:g} m"
@@ -963,7 +974,7 @@ def spec_to_dict(spec: GaitSpec) -> dict[str, Any]:
             reach["nominal_height"] = rs.nominal_height
         reach["least_height"] = rs.least_height
         reach.update({f"{k}_deg": degrees_exact(getattr(rs, k)) for k in _REACH_ANGLES})
-        reach.update({k: getattr(rs, k) for k in ("toe_off_swing", "strike_swing", "rolling")})
+        reach.update({k: getattr(rs, k) for k in ("toe_off_peak", "toe_off_swing", "strike_swing", "rolling")})
         out["reach"] = reach
     out["steps"] = [
         _drop_none(

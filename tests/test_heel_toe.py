@@ -104,7 +104,7 @@ def test_long_steps_roll_heel_to_toe_only_in_double_support_and_the_pose_is_smoo
 
 def test_without_rolling_the_long_steps_are_reported_out_of_reach_and_with_it_they_are_not():
     flat_feet = _long_flat(**{"reach.rolling": "false"})
-    heel_toe = _long_flat()
+    heel_toe = _long_flat(com_surface='"reach"')
     assert flat_feet.trajectory is not None
     for foot in flat_feet.trajectory.feet.values():
         assert set(np.unique(foot.mode).tolist()) <= {ContactMode.FLAT, ContactMode.SWING}
@@ -175,27 +175,74 @@ def test_planner_check_prints_the_reach_and_strict_fails_on_a_step_out_of_reach(
     assert planner_main(["check", str(spec_path), "--strict"]) == 1
 
 
-def test_the_whole_body_controller_refuses_a_rolling_plan_and_names_the_first_rolling_sample():
+def test_the_biped_walks_long_steps_heel_to_toe_with_line_contacts_on_the_rolling_edge():
+    """0.4 m steps at a 1.0 m CoM: every step rolls about its toe (about 11 deg); the QP pushes a
+    rolling foot only at its edge's corners, the toe edge stays put, and the walk ends upright."""
     import mujoco
 
-    from controllers.errors import InvalidPlan
-    from controllers.ik import JointTrajectory
+    from controllers.ik import solve_plan
     from controllers.wbc import WholeBodyController
+    from models.contract import CORNERS, TOE_CORNERS
     from models.robot import DEFAULT_ROBOT
 
-    p = _long_flat()
+    p = planner.plan(
+        build_preset(
+            "flat",
+            overrides={
+                "step_length": "0.4",
+                "com_height": "1.0",
+                "n_steps": "4",
+                "reach.rolling": "true",
+                "com_surface": '"reach"',
+            },
+        )
+    )
     tr = p.trajectory
     assert tr is not None
-    model = mujoco.MjModel.from_xml_path(str(DEFAULT_ROBOT / "biped.xml"))
-    n = len(tr.t)
-    fake = JointTrajectory(
-        tr.t, np.zeros((n, model.nq)), np.zeros((n, model.nv)), np.zeros((n, model.nv)), None, {}, np.zeros(n, int), 0.0
-    )  # shapes only: the controller refuses before it reads any value
-    first = min(
-        float(tr.t[np.flatnonzero(tr.feet[s].mode == m)[0]])
-        for s in Side
-        for m in (ContactMode.TOE, ContactMode.HEEL)
-        if (tr.feet[s].mode == m).any()
-    )
-    with pytest.raises(InvalidPlan, match=rf"edge from t = {first:.3f} s .*reach.rolling=false"):
-        WholeBodyController(model, p, fake)  # type: ignore[arg-type]
+    assert all(x.ok for x in p.reach) and all(x.toe_off > math.radians(5) for x in p.reach[1:3])
+    model = mujoco.MjModel.from_xml_path(str(DEFAULT_ROBOT / "scene.xml"))
+    jt = solve_plan(model, p)
+    data = mujoco.MjData(model)
+    data.qpos[:] = jt.q[0]
+    mujoco.mj_forward(model, data)
+    wbc = WholeBodyController(model, p, jt)
+    toe = np.array([c in TOE_CORNERS for c in CORNERS])
+    rolled_ticks, off_edge, edge_drift = 0, 0.0, 0.0
+    edge_start: dict[Side, np.ndarray] = {}
+    for _ in range(int((p.duration + 0.3) / model.opt.timestep)):
+        result = wbc.compute(data)
+        k = wbc.ref.index(data.time)
+        for side in (Side.LEFT, Side.RIGHT):
+            site = wbc.robot.feet[side].site
+            if result.stance[side] and tr.feet[side].mode[k] == ContactMode.TOE:
+                rolled_ticks += 1
+                off_edge = max(off_edge, float(np.abs(result.corner_forces[side][~toe]).max()))
+                r_s = data.site_xmat[site].reshape(3, 3)
+                edge = data.site_xpos[site] + r_s @ np.array([p.spec.reach.toe, 0.0, 0.0])
+                start = edge_start.setdefault(side, edge.copy())
+                edge_drift = max(edge_drift, float(np.linalg.norm(edge[:2] - start[:2])))
+            else:
+                edge_start.pop(side, None)
+        data.ctrl[:] = result.torque
+        mujoco.mj_step(model, data)
+        assert data.xpos[model.body("pelvis").id][2] > 0.6, f"fell at t = {data.time:.3f} s"
+    assert not wbc.failed
+    assert rolled_ticks > 200
+    assert off_edge < 0.01
+    assert edge_drift < 0.005
+    assert {e.step for e in wbc.schedule.touchdowns} >= {s.index for s in p.steps[1:]}
+
+
+def test_a_line_contact_shares_its_shear_and_yaw_between_the_edge_corners_only():
+    from controllers.contacts import edge_tangential_map, shared_tangential_map
+
+    corners = np.array([[0.12, 0.05, 0.0], [0.12, -0.05, 0.0], [-0.12, 0.05, 0.0], [-0.12, -0.05, 0.0]])
+    on = np.array([True, True, False, False])
+    v = np.array([100.0, 50.0, 0.0, 0.0, 7.0, -3.0, 2.0])  # f_n (4), F_t (2), M_z
+    phi = (edge_tangential_map(corners, on) @ v).reshape(4, 3)
+    np.testing.assert_allclose(phi[~on], 0.0, atol=0)
+    np.testing.assert_allclose(phi[:, :2].sum(axis=0), v[4:6], atol=1e-12)
+    mid = corners[on].mean(axis=0)
+    yaw = np.sum(np.cross(corners[on] - mid, phi[on] * [1, 1, 0])[:, 2])
+    assert yaw == pytest.approx(v[6], abs=1e-12)
+    assert not np.allclose(edge_tangential_map(corners, on), shared_tangential_map(corners))

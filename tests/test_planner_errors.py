@@ -75,8 +75,12 @@ def test_a_curved_surface_that_would_need_a_pulling_leg_is_rejected():
 
 def test_a_start_duration_too_long_is_rejected():
     spec = lipm_spec(n=3).with_changes(start={"duration": 30.0})
-    with pytest.raises(StanceError, match="start.duration"):
+    with pytest.raises(StanceError, match="start.duration") as info:
         planner.plan(spec)
+    # its partial plan has no timed step yet, and it is still valid JSON (it once held a NaN time)
+    partial = info.value.partial
+    assert partial is not None and partial.steps == ()
+    assert json.loads(partial.to_json())["complete"] is False
 
 
 def test_a_foothold_next_to_a_riser_cannot_be_swung_from():
