@@ -81,16 +81,40 @@ CASES = (
     Case(
         "inclined_rolls",
         "inclined",
-        (("step_length", "0.35"), ("apex_velocity", "0.45"), ("max_rise", "0"), *WALKABLE_SWING),
+        (
+            ("step_length", "0.35"),
+            ("apex_velocity", "0.45"),
+            ("max_rise", "0"),
+            ("com_height", "0.95"),
+            *WALKABLE_SWING,
+        ),
         "what physics allows of Fig. 7a-b: its random 10 deg foothold rolls kept, steps shortened to 0.35 m "
-        "and the height differences removed",
+        "and the height differences removed (heel-to-toe, CoM 0.95 m)",
     ),
     Case(
         "inclined_rises",
         "inclined",
-        (("step_length", "0.35"), ("apex_velocity", "0.45"), ("max_rise", "0.03"), *WALKABLE_SWING),
+        (
+            ("step_length", "0.35"),
+            ("apex_velocity", "0.45"),
+            ("max_rise", "0.03"),
+            ("com_height", "0.95"),
+            *WALKABLE_SWING,
+        ),
         "inclined_rolls with height differences of up to 3 cm between consecutive footholds (the paper's 0.2 m "
         "scaled down 7 times)",
+    ),
+    Case(
+        "flat_long",
+        "flat",
+        (("step_length", "0.5"), ("com_height", "1.0"), ("reach.rolling", "true"), ("com_surface", '"reach"')),
+        "0.5 m steps (0.3 m in the flat preset) heel-to-toe: toe-off, heel strike, the reach CoM surface",
+    ),
+    Case(
+        "flat_long_flat_feet",
+        "flat",
+        (("step_length", "0.5"),),
+        "flat_long's 0.5 m steps with flat feet on the fixed surface (the flat preset's own gait): the baseline",
     ),
     Case("concave", "concave", (), "Fig. 7c as the authors' release shapes it"),
     Case("convex", "convex", (), "Fig. 7d as the authors' release shapes it"),

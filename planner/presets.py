@@ -30,8 +30,7 @@ The shared defaults (:class:`PresetParams`) are chosen so that ``models/biped`` 
 and swing. They walk heel-to-toe (``Preset.heel_toe``): toe-off, heel and toe strikes
 (:mod:`planner.rolling`) on the ``"reach"`` CoM surface (:mod:`planner.reach_surface`) at
 ``com_height`` = 1.0 m where the legs allow (near-straight stance legs, which keep the stance
-ankle's dorsiflexion small), with start and stop stances half a step long (the paper starts and
-ends at an apex; a person starts from a short stance). Every preset carries a ``[reach]`` table
+ankle's dorsiflexion small). Every preset carries a ``[reach]`` table
 filled from the robot (:func:`reach_table`), so every plan reports its legs' reach; the others
 keep flat feet (``reach.rolling = false``) on the fixed surface.
 
@@ -106,9 +105,9 @@ class Preset:
     """A named, documented step-spec generator.
 
     ``heel_toe``: the preset walks heel-to-toe on the ``"reach"`` CoM surface (its ``[reach]``
-    table with ``rolling = true``, its CoM at ``com_height`` where the legs allow, and start and
-    stop stances half a step long); otherwise its feet stay flat on the ``"fixed"`` surface and
-    the ``[reach]`` table only reports the legs' reach.
+    table with ``rolling = true``, its CoM at ``com_height`` where the legs allow); otherwise its
+    feet stay flat on the ``"fixed"`` surface and the ``[reach]`` table only reports the legs'
+    reach.
     """
 
     name: str
@@ -417,9 +416,6 @@ def build_preset(
     raw["reach"] = reach_table(body, preset.heel_toe)
     if preset.heel_toe:
         raw["com_surface"] = "reach"
-        xs = [s["x"] for s in raw["steps"]]
-        raw["start"] = {**raw.get("start", {}), "foot_x": xs[0] - (xs[1] - xs[0]) / 2}
-        raw["stop"] = {**raw.get("stop", {}), "foot_x": xs[-1] + (xs[-1] - xs[-2]) / 2}
     if body != REFERENCE_BODY:
         raw["swing"] = {
             **raw.get("swing", {}),

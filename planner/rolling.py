@@ -60,7 +60,8 @@ class Roll:
 
     Attributes:
         foot: which foot.
-        kind: ``"toe_off"`` or ``"strike"``.
+        kind: ``"toe_off"``, ``"strike"`` or ``"swing"`` (a pitch about the toe in the air only,
+            from lift-off, for what the swinging ankle cannot do flat).
         edge: the edge's x ahead of the sole centre, m (toe > 0, heel < 0).
         pitch: the peak pitch P, rad (> 0 toes down, < 0 toes up).
         t_start, t_peak, t_end: the profile rises on [t_start, t_peak] and falls on
@@ -136,7 +137,9 @@ def plan_rolls(
     CoM samples (N, 3), ``t_move``, when the start stance stops resting, and per side the flat
     feet's sole positions (N, 3), rotations (N, 3, 3) and contact (N,) (footholds and swings).
     The pitches are chosen over every sample the roll covers, the swing's included (there the edge
-    is taken on the swinging sole, and only the leg's reach counts: a swinging ankle is free).
+    is taken on the swinging sole; for a strike only the leg's reach counts in the air, for a
+    toe-off the ankle too: a flat sole far behind the hip early in the swing needs a dorsiflexion
+    the ankle does not have).
     """
     rolls: list[Roll] = []
     by_side = {side: [f for f in footholds if f.foot is side] for side in Side}
@@ -156,9 +159,8 @@ def plan_rolls(
             window = (t >= t0) & (t <= t_end)
             if np.any(window) and a.lift_time > t0:
                 pos, rot, on = flat[side][0][window], flat[side][1][window], flat[side][2][window]
-                need = least_pitch(
-                    hips(com[window], side, reach), pos, rot, reach.toe, 1.0, reach.toe_off_max, reach, on
-                )
+                hip = hips(com[window], side, reach)
+                need = least_pitch(hip, pos, rot, reach.toe, 1.0, reach.toe_off_max, reach, on)
                 tw = t[window]
                 best: Roll | None = None
                 for start in _candidates(t0, _first_need(tw, need, a.lift_time)):
@@ -170,6 +172,18 @@ def plan_rolls(
                     best = best or Roll(side, "toe_off", reach.toe, peak, t0, t_peak, t_end, a)
                 if best is not None:
                     rolls.append(best)
+                # in the air the ankle counts too: a flat sole far behind the hip early in the
+                # swing needs more dorsiflexion than the ankle has, so the sole pitches further
+                # toes-down about its toe after lift-off (never on the ground: no CoP on the toe
+                # for an air-borne need)
+                air = ~on
+                if np.any(air):
+                    need_air = least_pitch(hip[air], pos[air], rot[air], reach.toe, 1.0, reach.toe_off_max, reach)
+                    have = best.profile(tw[air])[0] if best is not None else np.zeros(int(np.sum(air)))
+                    shape = Roll(side, "swing", reach.toe, 1.0, a.lift_time, t_peak, t_end, a).profile(tw[air])[0]
+                    extra = _peak(np.maximum(need_air - have, 0.0), shape, reach.toe_off_max)
+                    if extra > 0:
+                        rolls.append(Roll(side, "swing", reach.toe, extra, a.lift_time, t_peak, t_end, a))
             # strike: b lands at b.land_time; it rolls flat by the lift of the trailing foot
             trailing = [f for f in by_side[side.other] if f.land_time <= b.land_time]
             if not trailing:

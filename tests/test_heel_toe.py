@@ -13,7 +13,7 @@ import planner
 from planner.cli import main as planner_main
 from planner.plan import ContactMode
 from planner.presets import build_preset
-from planner.reach import ankles, least_pitch, leg, reach_length, rolled
+from planner.reach import ankles, hips, least_pitch, leg, reach_length, rolled
 from planner.rotations import matrices_from_quats
 from planner.side import Side
 from planner.spec import ReachSpec, SpecError, spec_from_dict, spec_to_dict
@@ -246,3 +246,36 @@ def test_a_line_contact_shares_its_shear_and_yaw_between_the_edge_corners_only()
     yaw = np.sum(np.cross(corners[on] - mid, phi[on] * [1, 1, 0])[:, 2])
     assert yaw == pytest.approx(v[6], abs=1e-12)
     assert not np.allclose(edge_tangential_map(corners, on), shared_tangential_map(corners))
+
+
+def test_a_swinging_sole_pitches_about_its_toe_where_a_flat_one_would_overstretch_the_ankle():
+    """Early in a swing the sole is far behind the hip and the knee bent: flat, it would need more
+    dorsiflexion than the ankle has (the IK then missed its orientation, inclined_rolls seeds 2 and
+    4); the plan pitches it toes-down about its toe in the air, and only in the air."""
+    overrides = {
+        "step_length": "0.35",
+        "apex_velocity": "0.45",
+        "max_rise": "0",
+        "com_height": "0.95",
+        "step_width": "0.225",
+        "lift_fraction": "0",
+    }
+    worst = {}
+    for rolling in ("false", "true"):
+        p = planner.plan(build_preset("inclined", seed=2, overrides={**overrides, "reach.rolling": rolling}))
+        tr, r = p.trajectory, p.spec.reach
+        assert tr is not None and r is not None
+        foot = tr.feet[Side.LEFT]  # the start stance's rear foot, first to swing
+        lift = next(f.lift_time for f in p.footholds if f.foot is Side.LEFT)
+        early = (tr.t > lift) & (tr.t < lift + 0.15)
+        rot = matrices_from_quats(foot.quat[early])
+        hip = hips(tr.com[early], Side.LEFT, r)
+        _, dorsi = leg(hip, ankles(foot.position[early], rot, r), rot, r)
+        worst[rolling] = float(dorsi.max())
+        if rolling == "true":
+            assert not foot.contact[early].any() and foot.pitch[early].max() > math.radians(10)
+    # capped at 30 deg the pitch does not remove all of it: what is left is within the 0.3 rad the
+    # IK lets a swinging sole's orientation miss by (controllers.ik.IKConfig), and the flat one is not
+    swing_allowance = 0.3
+    assert worst["false"] > r.dorsiflexion + swing_allowance
+    assert worst["true"] < r.dorsiflexion + swing_allowance
