@@ -148,7 +148,8 @@ def body_of(robot: RobotDescription) -> Body:
         toe=round(float(np.mean(sole.toe[:, 0])), BODY_ROUNDING),
         heel=round(-float(np.mean(sole.heel[:, 0])), BODY_ROUNDING),
         hip_width=round(abs(float(leg.hip[1])), BODY_ROUNDING),
-        com_above_hip=round(robot.straight_com_height - leg.length, BODY_ROUNDING),
+        com_above_hip=round(float(robot.stand_com_offset[2]), BODY_ROUNDING),
+        com_ahead_of_hip=round(float(robot.stand_com_offset[0]), BODY_ROUNDING),
         dorsiflexion=round(-float(ankle[0]), BODY_ROUNDING),
         plantarflexion=round(float(ankle[1]), BODY_ROUNDING),
     )

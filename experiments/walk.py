@@ -231,6 +231,7 @@ def _simulate(
     loop.log = log = TickLog(n_ticks, plan)
     loop.detector = detector = EventDetector(plan)
     sites = {s: foot.site for s, foot in robot.feet.items()}
+    corners = {s: foot.sole.corners for s, foot in robot.feet.items()}  # (4, 3), sole frame
     progress = Progress(n_ticks * dt, walk.out.name, enabled=None if walk.progress else False)
     next_flush = FLUSH_PERIOD
     failure: Failure | None = None
@@ -259,7 +260,12 @@ def _simulate(
                 simulator.step(tick.torque)
                 m = meter.sample(data)
                 log.record(tick, m, data, sites, robot.torso_body)
-                for text in detector.update(float(data.time), m, {s: data.site_xpos[i] for s, i in sites.items()}):
+                soles = {s: data.site_xpos[i] for s, i in sites.items()}
+                bottoms = {
+                    s: float(np.min(soles[s][2] + corners[s] @ data.site_xmat[i].reshape(3, 3)[2]))
+                    for s, i in sites.items()
+                }
+                for text in detector.update(float(data.time), m, soles, bottoms):
                     run.event("walk", time=float(data.time), text=text)
                 if not tick.qp.success:
                     run.event("qp_failure", time=float(data.time), status=tick.qp.status, mode=tick.mode)

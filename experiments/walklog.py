@@ -205,10 +205,11 @@ def load_log(run_dir: Path) -> dict[str, np.ndarray] | None:
 class EventDetector:
     """Touchdowns and apex crossings, from MuJoCo's state.
 
-    A foot is *airborne* once, after its foothold's planned lift-off, it is unloaded and its sole
-    is more than ``LIFT_HEIGHT`` above where it stood (a load flicker of a foot still on the
-    ground, as when it unloads for lift-off or slides, is not a swing); its next *touchdown* is
-    when it is loaded again, attributed to its next planned foothold.
+    A foot is *airborne* once, after its foothold's planned lift-off, it is unloaded and the
+    lowest point of its sole is more than ``LIFT_HEIGHT`` above where it stood (a load flicker of
+    a foot still on the ground, as when it unloads for lift-off, slides, or rolls on its toe with
+    the sole centre raised, is not a swing); its next *touchdown* is when it is loaded again,
+    attributed to its next planned foothold.
     """
 
     def __init__(self, plan: Plan) -> None:
@@ -220,8 +221,19 @@ class EventDetector:
         self._stood = {s: plan.footholds[self._holds[s][0]].position[2] for s in Side}
         self._apex = 0
 
-    def update(self, t: float, m: Measurement, sole_pos: dict[Side, FloatArray]) -> list[str]:
-        """Process one sample; returns short descriptions of new events (for the event log)."""
+    def update(
+        self,
+        t: float,
+        m: Measurement,
+        sole_pos: dict[Side, FloatArray],
+        sole_bottom: dict[Side, float] | None = None,
+    ) -> list[str]:
+        """Process one sample; returns short descriptions of new events (for the event log).
+
+        ``sole_pos``: per side the sole site's position; ``sole_bottom``: per side the height of
+        the sole's lowest corner point (default: the site's height, right for a flat sole).
+        """
+        bottom = sole_bottom if sole_bottom is not None else {s: float(sole_pos[s][2]) for s in Side}
         out = []
         plan = self.plan
         for s in Side:
@@ -230,7 +242,7 @@ class EventDetector:
             foot = m.feet[s]
             if not foot.loaded and k + 1 < len(holds):
                 lift = plan.footholds[holds[k]].lift_time
-                if lift is not None and t > lift and sole_pos[s][2] > self._stood[s] + LIFT_HEIGHT:
+                if lift is not None and t > lift and bottom[s] > self._stood[s] + LIFT_HEIGHT:
                     self._airborne[s] = True
             if foot.loaded and self._airborne[s] and k + 1 < len(holds):
                 hold_index = holds[k + 1]
@@ -239,7 +251,7 @@ class EventDetector:
                 self.events.touchdowns.append(td)
                 self._next_hold[s] = k + 1
                 self._airborne[s] = False
-                self._stood[s] = float(sole_pos[s][2])
+                self._stood[s] = float(bottom[s])
                 out.append(
                     f"touchdown {s.value} foothold {hold_index} at {t:.3f} s "
                     f"(planned {hold.land_time:.3f}), error {td.error * 1e3:.1f} mm"

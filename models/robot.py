@@ -191,6 +191,8 @@ class RobotDescription:
         gravity: (3,) in [m/s^2].
         timestep: the model's physics timestep, in [s].
         straight_com_height: CoM height above the soles at ``qpos0`` (straight legs), in [m].
+        stand_com_offset: (3,) the CoM minus the midpoint of the hip-pitch joint centres at the
+            ``stand`` keyframe, in the root body's frame, in [m] (walking postures are near it).
     """
 
     name: str
@@ -216,6 +218,7 @@ class RobotDescription:
     gravity: FloatArray
     timestep: float
     straight_com_height: float
+    stand_com_offset: FloatArray
 
     @property
     def weight(self) -> float:
@@ -543,4 +546,16 @@ def describe_robot(model: mujoco.MjModel, path: str | os.PathLike[str] | None = 
         gravity=_frozen(model.opt.gravity.astype(float)),
         timestep=float(model.opt.timestep),
         straight_com_height=float(data.subtree_com[root][2]) - sole_z,
+        stand_com_offset=_stand_com_offset(model, stand, root, legs),
     )
+
+
+def _stand_com_offset(model: mujoco.MjModel, stand: int, root: int, legs: Mapping[Side, LegGeometry]) -> FloatArray:
+    """CoM minus the hip-pitch joint centres' midpoint at the ``stand`` keyframe, root frame [m]."""
+    data = mujoco.MjData(model)
+    data.qpos[:] = model.key_qpos[stand]
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_comPos(model, data)
+    r_root = data.xmat[root].reshape(3, 3)
+    hip = np.mean([leg.hip for leg in legs.values()], axis=0)  # root frame (the hips are fixed on the root)
+    return _frozen(r_root.T @ (data.subtree_com[root] - data.xpos[root]) - hip)

@@ -30,7 +30,8 @@ class Body:
         ankle_x: ankle joint centre ahead of the sole centre, m (< 0: behind).
         toe, heel: toe edge ahead of and heel edge behind the sole centre, m.
         hip_width: each hip joint centre beside the pelvis centre, m.
-        com_above_hip: CoM above the hip joint centres with straight legs, m.
+        com_above_hip: CoM above the hip joint centres at the robot's standing keyframe, m.
+        com_ahead_of_hip: CoM ahead of the hip joint centres there, m (< 0: behind).
         dorsiflexion, plantarflexion: the ankle pitch limits, rad (both > 0).
 
     The leg fields fill the spec's ``[reach]`` table (:func:`planner.presets.build_preset`).
@@ -46,7 +47,8 @@ class Body:
     toe: float = 0.12
     heel: float = 0.12
     hip_width: float = 0.09
-    com_above_hip: float = 0.097955
+    com_above_hip: float = 0.107059
+    com_ahead_of_hip: float = 0.021914
     dorsiflexion: float = 0.9
     plantarflexion: float = 0.9
 
@@ -66,12 +68,12 @@ class Body:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and 0 < value < MAX_LENGTH):
                 raise SpecError([SpecProblem(f"body.{name}", value, f"a number in (0, {MAX_LENGTH:g}) m")])
-        if not (
-            isinstance(self.ankle_x, int | float) and math.isfinite(self.ankle_x) and abs(self.ankle_x) < MAX_LENGTH
-        ):
-            raise SpecError(
-                [SpecProblem("body.ankle_x", self.ankle_x, f"a number in (-{MAX_LENGTH:g}, {MAX_LENGTH:g}) m")]
-            )
+        for name in ("ankle_x", "com_ahead_of_hip"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and abs(value) < MAX_LENGTH):
+                raise SpecError(
+                    [SpecProblem(f"body.{name}", value, f"a number in (-{MAX_LENGTH:g}, {MAX_LENGTH:g}) m")]
+                )
         for name in ("dorsiflexion", "plantarflexion"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and 0 < value < math.pi / 2):
@@ -89,7 +91,8 @@ REFERENCE_BODY = Body(
     toe=0.12,
     heel=0.12,
     hip_width=0.09,
-    com_above_hip=0.097955,
+    com_above_hip=0.107059,
+    com_ahead_of_hip=0.021914,
     dorsiflexion=0.9,
     plantarflexion=0.9,
 )

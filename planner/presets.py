@@ -129,6 +129,7 @@ def reach_table(body: Body, heel_toe: bool) -> dict[str, Any]:
         "heel": body.heel,
         "hip_width": body.hip_width,
         "com_above_hip": body.com_above_hip,
+        "com_ahead_of_hip": body.com_ahead_of_hip,
         "dorsiflexion_deg": degrees_exact(body.dorsiflexion),
         "plantarflexion_deg": degrees_exact(body.plantarflexion),
         "rolling": heel_toe,

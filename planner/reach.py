@@ -5,8 +5,12 @@ and the authors' animation hides over-extension by taking the real part of the k
 Model (stated; the numbers come from the spec's ``[reach]`` table, :class:`~planner.spec.ReachSpec`,
 which the presets fill from the robot's description):
 
-* the hip joint centres are the CoM lowered by ``com_above_hip`` and moved ``hip_width`` to
-  either side along the world y axis (an upright pelvis facing +x);
+* the hip joint centres are the CoM moved back by ``com_ahead_of_hip``, lowered by
+  ``com_above_hip`` and moved ``hip_width`` to either side along the world y axis (an upright
+  pelvis facing +x). The presets take both offsets at the robot's standing keyframe, near which
+  the IK's walking postures stay: on a 0.4 m heel-to-toe walk the IK's hips were on average 19 mm
+  behind and 11.5 mm below a model with the straight-leg offsets (0 and 98 mm; the keyframe's
+  are 21.9 and 107.1 mm);
 * the ankle joint centre of a sole with pose (c, R) is a = c + R (ankle_x, 0, ankle_height);
 * the leg is a thigh-shank chain whose knee flexes forward, at least ``knee_min``, so the
   hip-to-ankle distance d reaches at most
@@ -44,6 +48,7 @@ def reach_length(r: ReachSpec) -> float:
 def hips(com: FloatArray, side: Side, r: ReachSpec) -> FloatArray:
     """Hip joint centres (N, 3) of ``side`` for CoM positions (N, 3), m."""
     out = np.array(com, dtype=float, copy=True)
+    out[:, 0] -= r.com_ahead_of_hip
     out[:, 2] -= r.com_above_hip
     out[:, 1] += side.sign * r.hip_width
     return out

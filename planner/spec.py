@@ -26,7 +26,8 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
     toe = 0.12                     # m, toe edge ahead of the sole centre
     heel = 0.12                    # m, heel edge behind the sole centre
     hip_width = 0.09               # m, each hip joint centre beside the CoM's sagittal plane
-    com_above_hip = 0.097955       # m, CoM above the hip joint centres (straight legs)
+    com_above_hip = 0.107059       # m, CoM above the hip joint centres (standing keyframe)
+    com_ahead_of_hip = 0.021914    # m, CoM ahead of the hip joint centres (standing keyframe)
     knee_min_deg = 10.0            # least knee flexion counted as reachable
     margin = 0.01                  # m kept between the hip-to-ankle distance and the reach
     nominal_height = 1.0           # m, CoM above the footholds where reach allows ("reach" surface)
@@ -264,6 +265,7 @@ class ReachSpec:
         toe, heel: toe edge ahead of and heel edge behind the sole centre, m.
         hip_width: lateral offset of each hip joint centre from the CoM, m.
         com_above_hip: CoM above the hip joint centres, m.
+        com_ahead_of_hip: CoM ahead of the hip joint centres, m (< 0: behind).
         knee_min: least knee flexion counted as reachable (a straight knee is singular), rad.
         margin: distance kept between hip-to-ankle and the reach, m.
         nominal_height: CoM height above the footholds the ``"reach"`` surface keeps where the
@@ -287,7 +289,8 @@ class ReachSpec:
     toe: float = 0.12
     heel: float = 0.12
     hip_width: float = 0.09
-    com_above_hip: float = 0.097955
+    com_above_hip: float = 0.107059
+    com_ahead_of_hip: float = 0.021914
     knee_min: float = math.radians(10.0)
     margin: float = 0.01
     nominal_height: float | None = None
@@ -303,7 +306,19 @@ class ReachSpec:
     rolling: bool = True
 
 
-_REACH_LENGTHS = ("thigh", "shank", "ankle_height", "ankle_x", "toe", "heel", "hip_width", "com_above_hip", "margin")
+_REACH_LENGTHS = (
+    "thigh",
+    "shank",
+    "ankle_height",
+    "ankle_x",
+    "toe",
+    "heel",
+    "hip_width",
+    "com_above_hip",
+    "com_ahead_of_hip",
+    "margin",
+)
+_REACH_SIGNED = ("ankle_x", "com_ahead_of_hip")
 _REACH_ANGLES = (
     "knee_min",
     "dorsiflexion",
@@ -655,7 +670,7 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
     d = ReachSpec()
     values: dict[str, Any] = {}
     for key in _REACH_LENGTHS:
-        signed = key in ("ankle_x",)
+        signed = key in _REACH_SIGNED
         lo = -MAX_REACH_LENGTH if signed else 0.0
         values[key] = r.number(
             t,

@@ -176,7 +176,7 @@ def test_planner_check_prints_the_reach_and_strict_fails_on_a_step_out_of_reach(
 
 
 def test_the_biped_walks_long_steps_heel_to_toe_with_line_contacts_on_the_rolling_edge():
-    """0.4 m steps at a 1.0 m CoM: every step rolls about its toe (about 11 deg); the QP pushes a
+    """0.45 m steps at a 1.0 m CoM: every step rolls about its toe (about 22 deg); the QP pushes a
     rolling foot only at its edge's corners, the toe edge stays put, and the walk ends upright."""
     import mujoco
 
@@ -189,7 +189,7 @@ def test_the_biped_walks_long_steps_heel_to_toe_with_line_contacts_on_the_rollin
         build_preset(
             "flat",
             overrides={
-                "step_length": "0.4",
+                "step_length": "0.45",
                 "com_height": "1.0",
                 "n_steps": "4",
                 "reach.rolling": "true",
@@ -279,3 +279,29 @@ def test_a_swinging_sole_pitches_about_its_toe_where_a_flat_one_would_overstretc
     swing_allowance = 0.3
     assert worst["false"] > r.dorsiflexion + swing_allowance
     assert worst["true"] < r.dorsiflexion + swing_allowance
+
+
+def test_a_foot_on_its_toe_after_lift_off_is_not_airborne_so_a_toe_reload_is_no_touchdown():
+    """The touchdown detector once took a toe-off foot whose sole centre had risen for airborne,
+    and its toe's reload 0.5 s before the landing for a touchdown 0.7 m off (inclined_rises)."""
+    from types import SimpleNamespace
+
+    from experiments.walklog import EventDetector
+
+    p = _long_flat(com_surface='"reach"')
+    first = next(f for f in p.footholds if f.lift_time is not None)
+    side, t_lift = first.foot, float(first.lift_time)
+    flat_z = first.position[2]
+    raised = np.array([first.position[0] + 0.05, first.position[1], flat_z + 0.05])  # sole centre, toe down
+
+    def sample(loaded: bool) -> SimpleNamespace:
+        feet = {s: SimpleNamespace(loaded=(s is not side) or loaded) for s in Side}
+        return SimpleNamespace(feet=feet, com=np.array([-1.0, 0.0, 1.0]), com_velocity=np.zeros(3))
+
+    for bottom in (None, flat_z):  # the lowest corner still on the ground
+        det = EventDetector(p)
+        sole = {s: np.array(first.position) for s in Side} | {side: raised}
+        lows = None if bottom is None else {s: flat_z for s in Side}
+        det.update(t_lift + 0.01, sample(False), sole, lows)
+        det.update(t_lift + 0.02, sample(True), sole, lows)
+        assert len(det.events.touchdowns) == (1 if bottom is None else 0)
