@@ -25,29 +25,12 @@ from numpy.typing import NDArray
 from controllers.ik import JointTrajectory
 from models.contract import FREE_DOFS
 from planner.plan import Plan, frozen
+from planner.rotations import matrices_from_quats
 from planner.side import Side
 
 FloatArray = NDArray[np.float64]
 
 SIDES = (Side.LEFT, Side.RIGHT)  # order of the per-foot arrays
-
-
-def rotation_matrices(quats: FloatArray) -> FloatArray:
-    """Rotation matrices (N, 3, 3) of quaternions (N, 4) (w, x, y, z), normalised first."""
-    q = np.asarray(quats, dtype=float)
-    q = q / np.linalg.norm(q, axis=1, keepdims=True)
-    w, x, y, z = q.T
-    r = np.empty((len(q), 3, 3))
-    r[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    r[:, 0, 1] = 2 * (x * y - w * z)
-    r[:, 0, 2] = 2 * (x * z + w * y)
-    r[:, 1, 0] = 2 * (x * y + w * z)
-    r[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    r[:, 1, 2] = 2 * (y * z - w * x)
-    r[:, 2, 0] = 2 * (x * z - w * y)
-    r[:, 2, 1] = 2 * (y * z + w * x)
-    r[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return r
 
 
 def _gradient(x: FloatArray, dt: float) -> FloatArray:
@@ -120,7 +103,7 @@ def build_references(
     if tr is None:  # the caller validated this; keep mypy and -O honest
         raise ValueError("plan has no trajectory")
     dt = tr.dt
-    rot = tuple(rotation_matrices(jt.sole_quat[s]) for s in SIDES)
+    rot = tuple(matrices_from_quats(jt.sole_quat[s]) for s in SIDES)
     momentum, omega = momenta_and_sole_rates(model, jt, body, sites)
     return References(
         dt=dt,
@@ -133,7 +116,7 @@ def build_references(
         sole_rotation=(frozen(rot[0]), frozen(rot[1])),
         sole_angular_velocity=(frozen(omega[0]), frozen(omega[1])),
         sole_angular_acceleration=(frozen(_gradient(omega[0], dt)), frozen(_gradient(omega[1], dt))),
-        torso_rotation=frozen(rotation_matrices(jt.q[:, 3:7])),
+        torso_rotation=frozen(matrices_from_quats(jt.q[:, 3:7])),
         joint_position=frozen(jt.q[:, 7:]),
         joint_velocity=frozen(jt.qd[:, FREE_DOFS:]),
         joint_acceleration=frozen(jt.qdd[:, FREE_DOFS:]),

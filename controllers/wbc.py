@@ -561,10 +561,10 @@ class WholeBodyController:
                 p = np.diag(reg * self._s_v**2) + w.moment * (tilt.T @ tilt)
                 self._roll[(i, int(mode))] = _RollMaps(k_e, np.where(mask, fric, 0.0), p, mid, on)
 
-    def _foothold_modes(self, i: int) -> dict[int, tuple[int, int, int, int]]:
-        """Per foothold of foot i (by id): (land sample, its mode, last contact sample, its mode)."""
+    def _foothold_modes(self, i: int) -> dict[int, tuple[int, int, int]]:
+        """Per foothold of foot i (by id): (land sample, its mode, the last contact sample's mode)."""
         tr = self.plan.trajectory
-        out: dict[int, tuple[int, int, int, int]] = {}
+        out: dict[int, tuple[int, int, int]] = {}
         if tr is None:
             return out
         modes = self._modes[i]
@@ -573,7 +573,7 @@ class WholeBodyController:
                 continue
             a = min(int(np.searchsorted(tr.t, f.land_time - 1e-9)), len(tr.t) - 1)
             b = len(tr.t) - 1 if f.lift_time is None else max(int(np.searchsorted(tr.t, f.lift_time + 1e-9)) - 1, a)
-            out[id(f)] = (a, int(modes[a]), b, int(modes[b]))
+            out[id(f)] = (a, int(modes[a]), int(modes[b]))
         return out
 
     def contact_mode(self, i: int, k: int, phase: FootPhase) -> ContactMode:
@@ -585,7 +585,7 @@ class WholeBodyController:
             return ContactMode.SWING
         m = int(self._modes[i][k])
         if m == ContactMode.SWING:
-            a, m_a, _, m_b = self._hold_modes[i][id(phase.foothold)]
+            a, m_a, m_b = self._hold_modes[i][id(phase.foothold)]
             m = m_a if k < a else m_b
             if m == ContactMode.SWING:
                 m = ContactMode.FLAT
@@ -695,25 +695,20 @@ class WholeBodyController:
             phase = phases[side]
             r_force = self._foothold_rot[id(phase.foothold)]
             self._r_force[i] = r_force
-            rot6 = self._rot6[i]
-            rot6[:3, :3] = r_force
-            rot6[3:, 3:] = r_force
-            A[:nv, self._c_w[i]] = -(self._jt[i] @ (rot6 @ self._wrench_map[i]))
             rows_k, con, nrm = self._k_swing[i], self._r_con[i], self._r_norm[i]
             jdot_qd = feet_jdot_qd[WRENCH * i : WRENCH * (i + 1)]
-            mode = self.contact_mode(i, k, phase)
-            roll = self._roll.get((i, int(mode)))
+            roll = self._roll.get((i, int(self.contact_mode(i, k, phase))))
             if roll is not None:
                 self._roll_rows(i, roll, data, r_force, tqd[rows_k], qd)
                 self._w[rows_k] = self._w_roll
                 b[rows_k] = self._swing_reference(i, phase, k, t, data, tqd[rows_k]) - jdot_qd
-                weights = roll.cost
-                lift = phase.foothold.lift_time
-                if lift is not None and cfg.unload_time > 0 and t > lift - cfg.unload_time:
-                    weights = weights + self._unload_p * min((t - lift + cfg.unload_time) / cfg.unload_time, 1.0)
-                self._P[self._p_block[i]] = weights
+                self._P[self._p_block[i]] = self._unloading(roll.cost, phase, t)
                 self._qvec[self._normals[i]] = np.where(roll.on, -2.0 * share * self._w_normal, 0.0)
                 continue
+            rot6 = self._rot6[i]
+            rot6[:3, :3] = r_force
+            rot6[3:, 3:] = r_force
+            A[:nv, self._c_w[i]] = -(self._jt[i] @ (rot6 @ self._wrench_map[i]))
             if self._cur_corner_map[i] is not self._corner_map[i]:  # back from a line contact
                 self._cur_corner_map[i] = self._corner_map[i]
                 self._A[self._r_fric[i], self._c_w[i]] = self._fric_flat[i]
@@ -724,10 +719,7 @@ class WholeBodyController:
                 up[nrm] = self._fn_hi
                 self._w[rows_k] = 0.0
                 b[rows_k] = 0.0
-                weights = self._contact_p
-                lift = phase.foothold.lift_time
-                if lift is not None and cfg.unload_time > 0 and t > lift - cfg.unload_time:
-                    weights = weights + self._unload_p * min((t - lift + cfg.unload_time) / cfg.unload_time, 1.0)
+                weights = self._unloading(self._contact_p, phase, t)
             else:
                 lo[con] = -np.inf
                 up[con] = np.inf
@@ -751,6 +743,16 @@ class WholeBodyController:
         pqq.flat[:: nv + 1] += self.weights.qdd
         self._P[:nv, :nv] = pqq
         self._qvec[:nv] = -(wt.T @ b)
+
+    def _unloading(self, weights: FloatArray, phase: FootPhase, t: float) -> FloatArray:
+        """A stance foot's contact cost block plus the ``unload`` ramp within ``unload_time`` of
+        its lift-off (class docstring).
+        """
+        cfg = self.config
+        lift = phase.foothold.lift_time
+        if lift is not None and cfg.unload_time > 0 and t > lift - cfg.unload_time:
+            return weights + self._unload_p * min((t - lift + cfg.unload_time) / cfg.unload_time, 1.0)
+        return weights
 
     def _roll_rows(
         self, i: int, roll: _RollMaps, data: mujoco.MjData, r_force: FloatArray, twist: FloatArray, qd: FloatArray

@@ -40,17 +40,17 @@ class Body:
     leg_length: float
     sole_length: float
     sole_width: float
-    thigh: float = 0.4484
-    shank: float = 0.4502
-    ankle_height: float = 0.0714
-    ankle_x: float = -0.05
-    toe: float = 0.12
-    heel: float = 0.12
-    hip_width: float = 0.09
-    com_above_hip: float = 0.107059
-    com_ahead_of_hip: float = 0.021914
-    dorsiflexion: float = 0.9
-    plantarflexion: float = 0.9
+    thigh: float
+    shank: float
+    ankle_height: float
+    ankle_x: float
+    toe: float
+    heel: float
+    hip_width: float
+    com_above_hip: float
+    com_ahead_of_hip: float
+    dorsiflexion: float
+    plantarflexion: float
 
     def __post_init__(self) -> None:
         for name in (

@@ -31,6 +31,7 @@ from planner.plan import (
     Plan,
     PlannedStep,
     Stance,
+    StepReach,
     Trajectory,
     Transition,
     VelocityPeaks,
@@ -108,6 +109,7 @@ class _Planner:
         self.terrain = terrain_from_spec(spec)
         self.surface = build_surface(spec, self.terrain) if surface is None else surface
         self.rolls: list[Roll] = []
+        self.legs: dict[Side, tuple[FloatArray, FloatArray, FloatArray]] = {}  # reach.sample_legs of the plan
         self.xs = [s.x for s in spec.steps]
         self.start_x, self.stop_x = stance_foot_x(spec)
         self.x_rest_start = (self.start_x + self.xs[0]) / 2
@@ -416,13 +418,11 @@ class _Planner:
         traj = Trajectory(
             dt=dt, t=frozen(t), com=frozen(com), com_velocity=frozen(com_v), com_acceleration=frozen(com_a), feet=feet
         )
-        reach = (
-            ()
-            if spec.reach is None
-            else step_reach(
-                traj, footholds, len(self.steps), [(r.kind, r.t_peak, r.pitch) for r in self.rolls], spec.reach
-            )
-        )
+        reach: tuple[StepReach, ...] = ()
+        if spec.reach is not None:
+            self.legs = sample_legs(traj, spec.reach)
+            rolls = [(r.kind, r.t_peak, r.pitch) for r in self.rolls]
+            reach = step_reach(traj, footholds, len(self.steps), rolls, spec.reach, self.legs)
         return Plan(
             spec=spec,
             terrain=self.terrain,
@@ -537,7 +537,7 @@ def _plan_within_reach(spec: GaitSpec, memory_limit: float) -> Plan:
             raise
         passes += 1
         assert result.trajectory is not None
-        x, dz = shortfalls(result.trajectory.com[:, 0], sample_legs(result.trajectory, spec.reach), spec.reach)
+        x, dz = shortfalls(result.trajectory.com[:, 0], planner.legs, spec.reach)
         if len(x) == 0 or passes >= MAX_PASSES or not fit.lower(x, dz):
             return replace(result, info={**result.info, "reach_passes": passes})
 

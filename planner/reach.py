@@ -138,12 +138,16 @@ def sample_legs(tr: Trajectory, r: ReachSpec) -> dict[Side, tuple[FloatArray, Fl
 
 
 def step_reach(
-    tr: Trajectory, footholds: tuple[Foothold, ...], n_steps: int, rolls: list[tuple[str, float, float]], r: ReachSpec
+    tr: Trajectory,
+    footholds: tuple[Foothold, ...],
+    n_steps: int,
+    rolls: list[tuple[str, float, float]],
+    r: ReachSpec,
+    legs: dict[Side, tuple[FloatArray, FloatArray, FloatArray]],
 ) -> tuple[StepReach, ...]:
     """The per-step report of :class:`~planner.plan.StepReach`; ``rolls`` are (kind, t_peak,
-    pitch) of the plan's rolls (:mod:`planner.rolling`).
+    pitch) of the plan's rolls (:mod:`planner.rolling`), ``legs`` :func:`sample_legs` of ``tr``.
     """
-    legs = sample_legs(tr, r)
     lands = [next(f.land_time for f in footholds if f.step == k) for k in range(n_steps)]
     bounds = [0.0, *lands[1:], math.inf]
     out = []

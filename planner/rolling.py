@@ -35,8 +35,9 @@ C2 through lift-off and touchdown.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -65,7 +66,8 @@ class Roll:
         edge: the edge's x ahead of the sole centre, m (toe > 0, heel < 0).
         pitch: the peak pitch P, rad (> 0 toes down, < 0 toes up).
         t_start, t_peak, t_end: the profile rises on [t_start, t_peak] and falls on
-            [t_peak, t_end], s; t_peak is the lift-off (toe-off) or touchdown (strike).
+            [t_peak, t_end], s; t_peak is in the early swing (toe-off, swing) or the touchdown
+            (strike).
         foothold: the foothold the foot rolls on (lifts from or lands on).
     """
 
@@ -125,6 +127,33 @@ def _candidates(bound: float, need: float) -> FloatArray:
     return np.linspace(need, bound, _CANDIDATES)
 
 
+def _fit(
+    need: FloatArray, t: FloatArray, cap: float, times: FloatArray, bound: float, template: Roll, moving: str
+) -> Roll | None:
+    """``template`` (its pitch's sign kept) with its ``moving`` time (``t_start`` or ``t_end``) at
+    the first of ``times`` whose least covering pitch (:func:`_peak`, capped) covers ``need`` at the
+    samples ``t``; when none does, the first candidate's pitch with that time at ``bound``;
+    ``None`` when nothing is needed.
+    """
+    sign = math.copysign(1.0, template.pitch)
+
+    def at(time: float, pitch: float) -> Roll:
+        if moving == "t_start":
+            return replace(template, pitch=sign * pitch, t_start=time)
+        return replace(template, pitch=sign * pitch, t_end=time)
+
+    fallback: Roll | None = None
+    for time in times.tolist():
+        shape = np.abs(at(time, 1.0).profile(t)[0])
+        peak = _peak(need, shape, cap)
+        if peak <= 0:
+            return None
+        if np.all(peak * shape >= need - _TINY):
+            return at(time, peak)
+        fallback = fallback or at(bound, peak)
+    return fallback
+
+
 def plan_rolls(
     footholds: Sequence[Foothold],
     t: FloatArray,
@@ -162,14 +191,15 @@ def plan_rolls(
                 hip = hips(com[window], side, reach)
                 need = least_pitch(hip, pos, rot, reach.toe, 1.0, reach.toe_off_max, reach, on)
                 tw = t[window]
-                best: Roll | None = None
-                for start in _candidates(t0, _first_need(tw, need, a.lift_time)):
-                    shape = Roll(side, "toe_off", reach.toe, 1.0, start, t_peak, t_end, a).profile(tw)[0]
-                    peak = _peak(need, shape, reach.toe_off_max)
-                    if peak <= 0 or np.all(peak * shape >= need - _TINY):
-                        best = Roll(side, "toe_off", reach.toe, peak, start, t_peak, t_end, a) if peak > 0 else None
-                        break
-                    best = best or Roll(side, "toe_off", reach.toe, peak, t0, t_peak, t_end, a)
+                best = _fit(
+                    need,
+                    tw,
+                    reach.toe_off_max,
+                    _candidates(t0, _first_need(tw, need, a.lift_time)),
+                    t0,
+                    Roll(side, "toe_off", reach.toe, 1.0, t0, t_peak, t_end, a),
+                    "t_start",
+                )
                 if best is not None:
                     rolls.append(best)
                 # in the air the ankle counts too: a flat sole far behind the hip early in the
@@ -199,16 +229,15 @@ def plan_rolls(
             pos, rot, on = flat[side][0][window], flat[side][1][window], flat[side][2][window]
             need = least_pitch(hips(com[window], side, reach), pos, rot, edge, direction, reach.strike_max, reach, on)
             tw = t[window]
-            best = None
-            for end in _candidates(t1, _last_need(tw, need, b.land_time)):
-                shape = Roll(side, "strike", edge, 1.0, t_start, b.land_time, end, b).profile(tw)[0]
-                peak = _peak(need, shape, reach.strike_max)
-                if peak <= 0 or np.all(peak * shape >= need - _TINY):
-                    best = (
-                        Roll(side, "strike", edge, direction * peak, t_start, b.land_time, end, b) if peak > 0 else None
-                    )
-                    break
-                best = best or Roll(side, "strike", edge, direction * peak, t_start, b.land_time, t1, b)
+            best = _fit(
+                need,
+                tw,
+                reach.strike_max,
+                _candidates(t1, _last_need(tw, need, b.land_time)),
+                t1,
+                Roll(side, "strike", edge, direction, t_start, b.land_time, t1, b),
+                "t_end",
+            )
             if best is not None:
                 rolls.append(best)
     return rolls

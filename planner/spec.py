@@ -101,6 +101,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
+from planner.body import REFERENCE_BODY
 from planner.errors import MISSING, SpecError, SpecProblem
 from planner.side import Side
 
@@ -256,7 +257,8 @@ COM_SURFACES = ("fixed", "reach")
 @dataclass(frozen=True)
 class ReachSpec:
     """The leg's reach and the rolling foot (:mod:`planner.reach`, :mod:`planner.rolling`); SI
-    units, angles in radians (``*_deg`` in the file). The presets fill it from the robot.
+    units, angles in radians (``*_deg`` in the file). The presets fill it from the robot; a
+    field a spec file leaves out is :data:`~planner.body.REFERENCE_BODY`'s (``models/biped``).
 
     Attributes:
         thigh, shank: hip to knee and knee to ankle joint centres, m.
@@ -282,21 +284,21 @@ class ReachSpec:
         rolling: plan toe-off and strikes; False: feet stay flat, the reach is only reported.
     """
 
-    thigh: float = 0.4484
-    shank: float = 0.4502
-    ankle_height: float = 0.0714
-    ankle_x: float = -0.05
-    toe: float = 0.12
-    heel: float = 0.12
-    hip_width: float = 0.09
-    com_above_hip: float = 0.107059
-    com_ahead_of_hip: float = 0.021914
+    thigh: float = REFERENCE_BODY.thigh
+    shank: float = REFERENCE_BODY.shank
+    ankle_height: float = REFERENCE_BODY.ankle_height
+    ankle_x: float = REFERENCE_BODY.ankle_x
+    toe: float = REFERENCE_BODY.toe
+    heel: float = REFERENCE_BODY.heel
+    hip_width: float = REFERENCE_BODY.hip_width
+    com_above_hip: float = REFERENCE_BODY.com_above_hip
+    com_ahead_of_hip: float = REFERENCE_BODY.com_ahead_of_hip
     knee_min: float = math.radians(10.0)
     margin: float = 0.01
     nominal_height: float | None = None
     least_height: float = 0.75
-    dorsiflexion: float = 0.9
-    plantarflexion: float = 0.9
+    dorsiflexion: float = REFERENCE_BODY.dorsiflexion
+    plantarflexion: float = REFERENCE_BODY.plantarflexion
     ankle_margin: float = math.radians(3.0)
     toe_off_max: float = math.radians(30.0)
     strike_max: float = math.radians(15.0)

@@ -149,9 +149,19 @@ def test_spec_reach_table_round_trips_and_bad_values_name_their_field():
 
 
 def test_the_presets_fill_the_reach_table_from_the_body():
-    from planner.body import REFERENCE_BODY, Body
+    from dataclasses import replace
 
-    small = Body(0.848, 0.21, 0.087, thigh=0.392, shank=0.394, com_above_hip=0.0856)
+    from planner.body import REFERENCE_BODY
+
+    small = replace(
+        REFERENCE_BODY,
+        leg_length=0.848,
+        sole_length=0.21,
+        sole_width=0.087,
+        thigh=0.392,
+        shank=0.394,
+        com_above_hip=0.0856,
+    )
     r = build_preset("flat", body=small).reach
     assert r is not None and (r.thigh, r.shank, r.com_above_hip) == (0.392, 0.394, 0.0856)
     assert build_preset("flat").reach.thigh == REFERENCE_BODY.thigh
