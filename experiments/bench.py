@@ -15,22 +15,19 @@ import statistics
 import sys
 import time
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
 import planner
-from controllers.ik import solve_plan
-from controllers.wbc import WholeBodyController
-from experiments.config import body_of
+from experiments.config import EpisodeConfig
+from experiments.episode import Episode, builtin_controller, prepare, run_prepared
+from experiments.errors import ExperimentError
 from experiments.exits import exit_for
-from experiments.walklog import TickLog
 from models.errors import RobotError
-from models.robot import DEFAULT_ROBOT, load_robot
+from models.robot import DEFAULT_ROBOT
 from planner import exitcodes
-from planner.presets import build_preset
 from planner.spec import parse_sets
-from sim.measure import Meter
-from sim.scene import build_scene
 from sim.simulator import Simulator
 
 TARGET_RTF = 2.0  # real-time factor the closed loop is held to on this 2-core machine
@@ -52,47 +49,48 @@ def run(
         planner.SpecError: a bad preset or override.
         models.RobotError: a bad robot.
     """
-    body = body_of(load_robot(robot))
-    plan = planner.plan(build_preset(preset, overrides={"n_steps": str(n_steps), **(overrides or {})}, body=body))
-    scene = build_scene(plan, robot=robot)
+    config = EpisodeConfig(
+        preset=preset, overrides={"n_steps": str(n_steps), **(overrides or {})}, robot=Path(robot), tail=0.0
+    )
+    prepared = prepare(config)
+    if prepared.plan is None:
+        assert prepared.plan_error is not None
+        raise prepared.plan_error
+    plan = prepared.plan
+    episode = Episode(prepared)
     t0 = time.perf_counter()
-    jt = solve_plan(scene.model, plan, q_start=scene.data.qpos, robot=scene.robot)
+    controller = builtin_controller(episode)
     ik_time = time.perf_counter() - t0
-    model, data = scene.model, scene.data
-    n = int(plan.duration / model.opt.timestep)
+    scene, data = episode.plant, episode.data
+    n = int(plan.duration / scene.model.opt.timestep)
 
     # baseline: the physics alone, constant torques (the stance hold), guarded stepping
     scene.reset()
-    simulator = Simulator(scene)
+    stepper = Simulator(scene)
     data.ctrl[:] = scene.robot.stand_ctrl
     t0 = time.perf_counter()
     for _ in range(n):
-        simulator.step()
+        stepper.step()
     physics = time.perf_counter() - t0
 
-    def loop(measure: bool) -> tuple[float, list[float], list[float], bool]:
-        scene.reset()
-        controller = WholeBodyController(model, plan, jt, friction=plan.terrain.friction, robot=scene.robot)
-        stepper = Simulator(scene)
-        meter = Meter.for_scene(scene) if measure else None
-        log = TickLog(n, plan) if measure else None
-        sites = {s: foot.site for s, foot in scene.robot.feet.items()}
-        ticks, solves = [], []
-        t0 = time.perf_counter()
-        for _ in range(n):
-            tick = controller.compute(data)
-            stepper.step(tick.torque)
-            if meter is not None and log is not None:
-                log.record(tick, meter.sample(data), data, sites, scene.robot.torso_body)
-            ticks.append(tick.tick_time)
-            solves.append(tick.qp.solve_time)
-            if controller.failed:
-                break
-        return time.perf_counter() - t0, ticks, solves, controller.failed
+    # the controller and the physics alone (no measurement, no log), on the episode's stepper
+    scene.reset()
+    ticks, solves = [], []
+    t0 = time.perf_counter()
+    for _ in range(n):
+        tick = controller.compute(episode.observed())
+        episode.step(tick.torque, measure=False)
+        ticks.append(tick.tick_time)
+        solves.append(tick.qp.solve_time)
+        if controller.failed:
+            break
+    control = time.perf_counter() - t0
+    failed = controller.failed
 
-    control, ticks, solves, failed = loop(measure=False)
-    full, _, _, failed_full = loop(measure=True)
-    sim_time = n * model.opt.timestep
+    # the whole episode as experiments.walk runs it (measurement, log, events, metrics)
+    result = run_prepared(prepared)
+    full = result.loop_wall_time
+    sim_time = n * scene.model.opt.timestep
     rtf, rtf_full, rtf_physics = sim_time / control, sim_time / full, sim_time / physics
     med = statistics.median
     verdict = "met" if rtf >= TARGET_RTF else "NOT met"
@@ -102,12 +100,13 @@ def run(
         f"  QP solve (OSQP): median {med(solves) * 1e6:.0f} us, p99 {_percentile(solves, 99) * 1e6:.0f} us",
         f"  whole control tick (compute): median {med(ticks) * 1e6:.0f} us, p99 {_percentile(ticks, 99) * 1e6:.0f} us",
         f"  real-time factor, controller + physics: {rtf:.2f} (target >= {TARGET_RTF:g}: {verdict})",
-        f"  real-time factor, + measurement and logging (python -m experiments.walk's loop): {rtf_full:.2f}",
+        f"  real-time factor, the whole episode (experiments.episode.run_episode: IK excluded, "
+        f"measurement and logging included): {rtf_full:.2f}",
         f"  baseline, physics alone (guarded mj_step, constant torques): {rtf_physics:.1f}; "
         f"ratio controller+physics / physics {rtf / rtf_physics:.3f}",
     ]
     print("\n".join(lines))
-    if failed or failed_full:
+    if failed or result.failure is not None:
         print("  the walk FAILED during the benchmark: the figures cover the ticks before the failure")
         return 1
     return 0
@@ -123,7 +122,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = p.parse_args(argv)
     try:
         return run(args.preset, args.steps, parse_sets(args.set), args.robot)
-    except (planner.PlannerError, RobotError) as exc:
+    except (planner.PlannerError, RobotError, ExperimentError) as exc:
         code, message = exit_for(exc) or (exitcodes.INTERNAL, str(exc))
         print(message, file=sys.stderr)
         return code

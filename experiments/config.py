@@ -1,17 +1,17 @@
 """A walk's configuration, resolved to everything that decides its result, and the hash of that.
 
-:func:`resolve` turns a :class:`WalkConfig` (a preset or a spec file, overrides, seed, robot,
-noise, controller settings) into the resolved spec and the robot's description, and
+:func:`resolve` turns an :class:`EpisodeConfig` (a preset or a spec file, overrides, seed, robot,
+perturbations, controller settings) into the resolved spec and the robot's description, and
 :attr:`Resolved.config` into the plain data that is hashed: the resolved spec (the preset's
-output after the overrides, fitted to the robot), the seed, the terrain noise, the tail, whether
-a video is rendered, the robot's MJCF as MuJoCo reads it (``models.robot_digest``), every
-controller and IK setting, the versions of the packages that change numbers, footplace's code
-(a hash of the source of its five packages, less the report's, matrix's and benchmark's own
-modules: a change to the docs, the tests or the report's tables reuses runs, a change to the
-walk's code does not) and the CPU's SIMD flags (MuJoCo is bitwise reproducible only within
-one instruction set). Two runs with the same :attr:`Resolved.hash`
-give bitwise the same walk (a test holds this), so a finished run with that hash can be reused;
-any other difference means re-running.
+output after the overrides, fitted to the robot), the seed, the perturbations
+(:mod:`experiments.perturbations`), the tail, whether a video is rendered, the robot's MJCF as
+MuJoCo reads it (``models.robot_digest``), every controller and IK setting, the versions of the
+packages that change numbers, footplace's code (a hash of the source of its five packages, less
+the report's, matrix's, sweep's and benchmark's own modules: a change to the docs, the tests or
+the report's tables reuses runs, a change to the walk's code does not) and the CPU's SIMD flags
+(MuJoCo is bitwise reproducible only within one instruction set). Two runs with the same
+:attr:`Resolved.hash` give bitwise the same walk (a test holds this), so a finished run with that
+hash can be reused; any other difference means re-running.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ from controllers.ik import IKConfig
 from controllers.wbc import WBCConfig
 from experiments.errors import ConfigError
 from experiments.manifest import cpu_info, package_versions
+from experiments.perturbations import Perturbations
 from experiments.records import to_jsonable
 from models.robot import DEFAULT_ROBOT, RobotDescription, load_robot, robot_digest
 from planner.body import Body
@@ -42,54 +43,54 @@ from planner.spec import apply_overrides, spec_to_dict
 RUN_FORMAT = "footplace.run/1"
 TAIL = 0.5  # s simulated after the plan's end (standing still)
 MAX_TAIL = 60.0  # s: a longer tail is refused (the walk's memory is also checked, experiments.budget)
-MAX_NOISE = 0.05  # m, largest heightfield noise standard deviation
-NOISE_CORRELATION = 0.1  # m, smoothing length of the terrain noise
 RESULT_PACKAGES = ("footplace", "numpy", "scipy", "mujoco", "mink", "osqp", "qpsolvers", "daqp")
 CODE_PACKAGES = ("planner", "models", "sim", "controllers", "experiments")
-NOT_WALK_CODE = ("experiments/report.py", "experiments/matrix.py", "experiments/bench.py", "experiments/exits.py")
-# the report's tables, the run matrix, the benchmark and the exit messages do not change a walk
+NOT_WALK_CODE = (
+    "experiments/report.py",
+    "experiments/matrix.py",
+    "experiments/bench.py",
+    "experiments/exits.py",
+    "experiments/sweep.py",
+    "experiments/sweep_summary.py",
+    "experiments/executors.py",
+    "experiments/trials.py",
+    "experiments/robustness.py",
+    "experiments/env.py",
+)
+# the report's tables, the run matrix, the benchmark, the exit messages, the sweep's grid and
+# summary and the dm_env face do not change a walk (the hash covers the resolved episode itself)
 _REPO = Path(__file__).resolve().parent.parent
 BODY_ROUNDING = 6  # decimals (1 um) of the robot's dimensions handed to the presets (the MJCF's
 # precision is 0.1 mm; rounding makes models/biped exactly planner.body.REFERENCE_BODY)
 
 
 @dataclass(frozen=True)
-class WalkConfig:
-    """One walk.
+class EpisodeConfig:
+    """One episode: everything that decides a walk's physics (and so its hash).
 
     Attributes:
-        out: the run directory.
         preset: a preset name, or ``None`` with ``spec_path``.
         spec_path: a step spec file, or ``None`` with ``preset``.
-        seed: the preset's seed (and of any terrain noise), in [0, 2^63 - 1].
+        seed: the preset's seed (and of the terrain and sensor noise), in [0, 2^63 - 1].
         overrides: ``KEY=VALUE`` preset parameters or spec paths.
         robot: the robot: a folder under ``models/`` (or any folder or MJCF file following the
             naming contract of ``models/README.md``).
-        video: also render ``walk.mp4``.
-        terrain_noise: standard deviation of heightfield noise the planner does not know about, m
-            (0: none), spatially correlated over ``terrain_correlation`` and drawn from ``seed``.
-        terrain_correlation: the noise's smoothing length, m.
         tail: simulated time after the plan's end, s.
         controller: the whole-body controller's settings.
         ik: the offline IK's settings.
-        progress: draw a progress bar on a terminal.
-        force: replace an existing run directory (every file in it is removed first).
+        perturbations: what the physics has that the plan and the controller do not know
+            (pushes, model error, sensor noise, delay, terrain noise).
     """
 
-    out: Path
     preset: str | None = None
     spec_path: Path | None = None
     seed: int = 0
     overrides: Mapping[str, str] = field(default_factory=dict)
     robot: Path = DEFAULT_ROBOT
-    video: bool = False
-    terrain_noise: float = 0.0
-    terrain_correlation: float = NOISE_CORRELATION
     tail: float = TAIL
     controller: WBCConfig = field(default_factory=WBCConfig)
     ik: IKConfig = field(default_factory=IKConfig)
-    progress: bool = True
-    force: bool = False
+    perturbations: Perturbations = field(default_factory=Perturbations)
 
     def __post_init__(self) -> None:
         if (self.preset is None) == (self.spec_path is None):
@@ -101,12 +102,27 @@ class WalkConfig:
                 f"tail: expected a number in [0, {MAX_TAIL:g}] s, got {self.tail!r} "
                 "(simulated standing after the plan ends; experiments.config.MAX_TAIL)"
             )
-        if not (math.isfinite(self.terrain_noise) and 0 <= self.terrain_noise <= MAX_NOISE):
-            raise ConfigError(f"terrain_noise: expected a number in [0, {MAX_NOISE}] m, got {self.terrain_noise!r}")
-        if not (math.isfinite(self.terrain_correlation) and self.terrain_correlation > 0):
-            raise ConfigError(
-                f"terrain_correlation: expected a number > 0 m, got {self.terrain_correlation!r} (the noise's length)"
-            )
+        if not isinstance(self.perturbations, Perturbations):
+            raise ConfigError(f"perturbations: expected a Perturbations record, got {self.perturbations!r}")
+
+
+@dataclass(frozen=True)
+class WalkConfig:
+    """One walk written to a run directory.
+
+    Attributes:
+        out: the run directory.
+        episode: what is walked.
+        video: also render ``walk.mp4``.
+        progress: draw a progress bar on a terminal.
+        force: replace an existing run directory (every file in it is removed first).
+    """
+
+    out: Path
+    episode: EpisodeConfig
+    video: bool = False
+    progress: bool = True
+    force: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -114,7 +130,8 @@ class Resolved:
     """A walk's configuration resolved (module docstring).
 
     Attributes:
-        walk: the configuration it was resolved from.
+        episode: the configuration it was resolved from.
+        video: whether a video is rendered (part of the hash: a run with a video is another run).
         spec: the step spec the planner gets.
         spec_bytes: the spec file's bytes (``None`` for a preset).
         robot: the robot's description (from its own scene, before the terrain is added).
@@ -123,7 +140,8 @@ class Resolved:
         hash: its SHA-256, hex.
     """
 
-    walk: WalkConfig
+    episode: EpisodeConfig
+    video: bool
     spec: planner.GaitSpec
     spec_bytes: bytes | None
     robot: RobotDescription
@@ -159,7 +177,7 @@ def _raise_problem(p: planner.SpecProblem) -> None:
     raise planner.SpecError([p])
 
 
-def load_walk_spec(config: WalkConfig, body: Body) -> tuple[planner.GaitSpec, bytes | None]:
+def load_walk_spec(config: EpisodeConfig, body: Body) -> tuple[planner.GaitSpec, bytes | None]:
     """The spec of a walk and the spec file's bytes (``None`` for a preset).
 
     Raises:
@@ -168,7 +186,7 @@ def load_walk_spec(config: WalkConfig, body: Body) -> tuple[planner.GaitSpec, by
     if config.preset is not None:
         spec = build_preset(config.preset, seed=config.seed, overrides=dict(config.overrides), body=body)
         return spec, None
-    assert config.spec_path is not None  # one of the two is set (WalkConfig.__post_init__)
+    assert config.spec_path is not None  # one of the two is set (EpisodeConfig.__post_init__)
     spec = planner.load_spec(config.spec_path)
     if config.overrides:
         raw = apply_overrides(spec_to_dict(spec), dict(config.overrides), _raise_problem)
@@ -201,8 +219,8 @@ def canonical_json(data: Any) -> str:
     return json.dumps(to_jsonable(data), sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
-def resolve(config: WalkConfig) -> Resolved:
-    """Resolve a walk (module docstring).
+def resolve(config: EpisodeConfig, *, video: bool = False) -> Resolved:
+    """Resolve an episode (module docstring).
 
     Raises:
         planner.SpecError: the spec or an override is invalid.
@@ -216,9 +234,9 @@ def resolve(config: WalkConfig) -> Resolved:
         "format": RUN_FORMAT,
         "spec": spec_to_dict(spec),
         "seed": config.seed,
-        "terrain_noise": {"amplitude": config.terrain_noise, "correlation": config.terrain_correlation},
+        "perturbations": config.perturbations.to_json(),
         "tail": config.tail,
-        "video": config.video,
+        "video": video,
         "robot": {"name": robot.name, "digest": robot_digest(robot.path)},
         "controller": asdict(config.controller),
         "ik": asdict(config.ik),
@@ -226,4 +244,4 @@ def resolve(config: WalkConfig) -> Resolved:
         "cpu_flags": cpu_info()["flags"],
     }
     digest = hashlib.sha256(canonical_json(resolved).encode()).hexdigest()
-    return Resolved(config, spec, spec_bytes, robot, body, to_jsonable(resolved), digest)
+    return Resolved(config, video, spec, spec_bytes, robot, body, to_jsonable(resolved), digest)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -66,6 +66,64 @@ METRIC_KEYS = (
     "qp_solve_time_p99",
     "per_step",
 )
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """The fixed metrics of an episode, typed (one field per :data:`METRIC_KEYS` name, SI units;
+    ``None`` where nothing was measured). :func:`compute_metrics` documents each; ``failure`` is
+    the :class:`experiments.failure.Failure` record as plain data and ``per_step`` one mapping per
+    planned step.
+    """
+
+    fell: bool | None
+    failure: Mapping[str, Any] | None
+    steps_planned: int | None
+    steps_completed: int | None
+    sim_time: float | None
+    wall_time: float | None
+    real_time_factor: float | None
+    com_error_rms: float | None
+    com_error_max: float | None
+    landing_error_max: float | None
+    slip_events: int | None
+    slip_max_speed: float | None
+    slip_max_distance: float | None
+    touchdown_skid_max_speed: float | None
+    touchdown_skid_max_distance: float | None
+    friction_margin_min: float | None
+    friction_margin_p05: float | None
+    friction_margin_min_all_contacts: float | None
+    friction_margin_p05_all_contacts: float | None
+    friction_margin_qp_min: float | None
+    cop_offset_max: float | None
+    qp_failures: int | None
+    qp_solve_time_median: float | None
+    qp_solve_time_p99: float | None
+    per_step: tuple[Mapping[str, Any], ...]
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Metrics:
+        """The metrics of a ``metrics.json``-shaped mapping (keys other than the fixed ones are ignored)."""
+        values: dict[str, Any] = {k: data.get(k) for k in METRIC_KEYS}
+        values["per_step"] = tuple(data.get("per_step") or ())
+        return cls(**values)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data, every fixed key (``metrics.json``)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["per_step"] = [dict(s) for s in self.per_step]
+        return out
+
+    @property
+    def walked(self) -> bool:
+        """Every planned step completed, without a fall or a failure."""
+        return (
+            self.failure is None
+            and not self.fell
+            and self.steps_planned is not None
+            and self.steps_completed == self.steps_planned
+        )
 
 
 @dataclass(frozen=True)

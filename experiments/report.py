@@ -48,11 +48,12 @@ from typing import Any
 import numpy as np
 
 import planner
-from experiments.config import WalkConfig, resolve
+from experiments.config import EpisodeConfig, Resolved, WalkConfig, resolve
 from experiments.errors import ExperimentError
 from experiments.exits import exit_for
 from experiments.failure import Failure
 from experiments.matrix import Job, JobResult, cpu_count, reusable, run_jobs, walk_command
+from experiments.perturbations import Perturbations
 from experiments.records import read_json, write_json
 from experiments.rundir import FINISHED, read_status
 from experiments.walklog import load_log
@@ -63,6 +64,11 @@ from planner.atomic import copy_file, write_text
 from planner.feasibility import PhaseCheck, check_plan
 from planner.presets import PRESETS
 from planner.spec import parse_sets
+
+
+def _resolve(config: WalkConfig) -> Resolved:
+    """A walk's resolved configuration (its hash decides reuse)."""
+    return resolve(config.episode, video=config.video)
 
 
 @dataclass(frozen=True)
@@ -167,17 +173,14 @@ class Run:
 
     def config(self, root: Path, options: Options) -> WalkConfig:
         """The walk this run is."""
-        return WalkConfig(
-            out=root / self.name,
+        episode = EpisodeConfig(
             preset=self.case.preset,
             seed=self.seed,
             overrides=self.overrides(options),
             robot=options.robot,
-            video=self.video,
-            terrain_noise=options.noise,
-            progress=False,
-            force=True,
+            perturbations=Perturbations(terrain_noise=options.noise),
         )
+        return WalkConfig(out=root / self.name, episode=episode, video=self.video, progress=False, force=True)
 
     def command(self, root: Path, options: Options) -> tuple[str, ...]:
         """The ``experiments.walk`` command line of this run (it resolves to :meth:`config`)."""
@@ -206,7 +209,7 @@ def execute(runs: Sequence[Run], root: Path, jobs: int, options: Options) -> Mat
     todo: list[Job] = []
     summary = MatrixSummary(total=len(runs))
     for r in runs:
-        config_hash = resolve(r.config(root, options)).hash
+        config_hash = _resolve(r.config(root, options)).hash
         out = root / r.name
         if reusable(out, config_hash):
             summary.reused += 1
@@ -341,7 +344,7 @@ def distinct_terrains(case: Case, seeds: int, noise: float, options: Options | N
     options = options or Options()
     root = Path(".")
     specs = {
-        json.dumps(resolve(Run(case, s, DEFAULT_DS).config(root, options)).config["spec"], sort_keys=True)
+        json.dumps(_resolve(Run(case, s, DEFAULT_DS).config(root, options)).config["spec"], sort_keys=True)
         for s in range(seeds)
     }
     return len(specs)
@@ -827,7 +830,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             for ds in layout.ds
         ]
         # validate the configuration once before anything runs (bad robot, spec, seed: exit 2)
-        resolve(runs[0].config(layout.root, layout.options))
+        _resolve(runs[0].config(layout.root, layout.options))
         matrix = execute(runs, layout.root, args.jobs, layout.options)
         if matrix.stopped_by is not None:
             print(

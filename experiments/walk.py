@@ -2,6 +2,12 @@
 
     python -m experiments.walk --preset slope [--seed N] [--set KEY=VALUE ...] [--robot DIR] --out DIR
     python -m experiments.walk --spec FILE --out DIR [--video] [--force]
+        [--push T:DVX:DVY] [--push-phase STEP:FRACTION:DVX:DVY] [--mass-error F] [--com-offset DX]
+        [--torque-scale S] [--sensor-noise SIGMA] [--delay K] [--terrain-noise M] [--terrain-correlation L]
+
+The walk is one episode (:func:`experiments.episode.run_episode`); the perturbations
+(:mod:`experiments.perturbations`, physics in :mod:`sim.perturb`) are recorded in the manifest and
+the run hash.
 
 The spec is resolved and planned first (a bad spec, robot, seed or size is refused with exit 2
 before anything is written). Then DIR, which must be new or empty (``--force`` replaces a run
@@ -29,11 +35,9 @@ already holds a run, 70 internal error (traceback in ``traceback.txt``), 130 int
 from __future__ import annotations
 
 import argparse
-import math
 import signal
 import sys
 import time
-import traceback
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass
@@ -41,41 +45,28 @@ from pathlib import Path
 from typing import Any
 
 import mujoco
-import numpy as np
 
 import planner
-from controllers.ik import solve_plan
-from controllers.phases import step_at
-from controllers.wbc import WholeBodyController
-from experiments.budget import check_walk_size
-from experiments.config import NOISE_CORRELATION, TAIL, Resolved, WalkConfig, resolve
+from experiments.config import TAIL, EpisodeConfig, Resolved, WalkConfig
+from experiments.episode import EpisodeResult, Observer, Prepared, mujoco_options, prepare, run_prepared
 from experiments.errors import ExperimentError
 from experiments.exits import exit_for
-from experiments.failure import Failure, FailureKind, from_exception
+from experiments.failure import Failure, FailureKind
 from experiments.manifest import build_manifest, sha256_bytes
-from experiments.metrics import compute_metrics, empty_metrics
+from experiments.perturbations import NOISE_CORRELATION, Perturbations, parse_push, parse_push_phase, push_times
 from experiments.progress import Progress
 from experiments.records import write_json
 from experiments.rundir import Interrupted, RunDir, RunStatus, interruptible, new_run_id
-from experiments.walklog import EventDetector, TickLog, finish_log
+from experiments.walklog import TickLog, finish_log
 from models.errors import RobotError
 from models.robot import DEFAULT_ROBOT
 from planner import exitcodes
 from planner.atomic import write_text
-from planner.budget import samples
 from planner.spec import parse_sets
-from sim.measure import Meter
 from sim.render import Recorder
-from sim.scene import Scene, build_scene
-from sim.simulator import Simulator
-from sim.terrain import HeightNoise
+from sim.scene import Scene
 
 FLUSH_PERIOD = 2.0  # s of simulated time between part files of the log
-FALL_HEIGHT_SHARE = 0.55 / 0.97  # of the robot's leg length: a pelvis lower than this above its lower
-# sole has fallen (0.55 m for models/biped's 0.97 m legs, as before robots other than it existed)
-FALL_TILT_DEG = 45.0  # torso tilt beyond which the robot fell
-FALL_TILT = math.radians(FALL_TILT_DEG)
-NOISE_STREAM = 1  # spawn key of the terrain-noise stream under the run's seed
 
 
 @dataclass(frozen=True)
@@ -88,6 +79,7 @@ class WalkResult:
         status: how the run ended.
         failure: why it failed (``None`` when it did not).
         config_hash: the resolved configuration's hash.
+        episode: the episode's own result (typed metrics, log, events).
     """
 
     metrics: dict[str, Any]
@@ -95,6 +87,7 @@ class WalkResult:
     status: RunStatus
     failure: Failure | None
     config_hash: str
+    episode: EpisodeResult | None = None
 
     @property
     def exit_code(self) -> int:
@@ -110,56 +103,23 @@ class WalkResult:
         return exitcodes.FAILED
 
 
-def mujoco_options(model: mujoco.MjModel) -> dict[str, Any]:
-    """The options that shape the physics, for the manifest."""
-    o = model.opt
-    return {
-        "timestep": o.timestep,
-        "integrator": mujoco.mjtIntegrator(o.integrator).name,
-        "cone": mujoco.mjtCone(o.cone).name,
-        "impratio": o.impratio,
-        "iterations": o.iterations,
-        "noslip_iterations": o.noslip_iterations,
-        "disableflags": int(o.disableflags),
-    }
-
-
-def fall(scene: Scene, data: mujoco.MjData) -> Failure | None:
-    """Why the robot counts as fallen (pelvis too low above its lower sole, or torso tilted), or None."""
-    robot = scene.robot
-    t = float(data.time)
-    base = min(float(data.site_xpos[foot.site][2]) for foot in robot.feet.values())
-    height = float(data.qpos[robot.root_qpos + 2]) - base
-    limit = FALL_HEIGHT_SHARE * robot.leg_length
-    if height < limit:
-        message = f"fell: pelvis {height:.3f} m above the lower sole at t = {t:.3f} s (limit {limit:.3f} m)"
-        return Failure(FailureKind.FELL, message, t, step_at(scene.plan, t)[0], "pelvis height", height, limit)
-    z_axis_z = float(data.xmat[robot.torso_body][8])  # world z of the torso's z axis (row-major R[2, 2])
-    tilt = math.acos(max(-1.0, min(1.0, z_axis_z)))
-    if tilt > FALL_TILT:
-        message = f"fell: torso tilted {math.degrees(tilt):.1f} deg at t = {t:.3f} s (limit {FALL_TILT_DEG:.0f} deg)"
-        return Failure(FailureKind.FELL, message, t, step_at(scene.plan, t)[0], "torso tilt", tilt, FALL_TILT)
-    return None
-
-
-def _manifest(resolved: Resolved, run_id: str) -> dict[str, Any]:
-    walk = resolved.walk
+def _manifest(resolved: Resolved, walk: WalkConfig, run_id: str) -> dict[str, Any]:
+    episode = resolved.episode
     return build_manifest(
         {
             "walk": {
-                "preset": walk.preset,
-                "spec_path": str(walk.spec_path) if walk.spec_path else None,
-                "overrides": dict(walk.overrides),
-                "robot": str(walk.robot),
+                "preset": episode.preset,
+                "spec_path": str(episode.spec_path) if episode.spec_path else None,
+                "overrides": dict(episode.overrides),
+                "robot": str(episode.robot),
                 "video": walk.video,
-                "tail": walk.tail,
-                "terrain_noise": walk.terrain_noise,
-                "terrain_correlation": walk.terrain_correlation,
+                "tail": episode.tail,
+                "perturbations": episode.perturbations.to_json(),
             },
             "resolved": dict(resolved.config),
             "spec": resolved.config["spec"],
         },
-        seed=walk.seed,
+        seed=episode.seed,
         extra={
             "run": run_id,
             "config_hash": resolved.hash,
@@ -178,173 +138,100 @@ def _manifest(resolved: Resolved, run_id: str) -> dict[str, Any]:
     )
 
 
-def _plan(resolved: Resolved) -> tuple[planner.Plan | None, planner.PlanError | None]:
-    """The plan, or the planning error (a size above the limit raises: nothing is written then).
+class _RunObserver(Observer):
+    """Writes an episode into its run directory as it goes (events, log parts, video, progress)."""
 
-    Raises:
-        planner.SpecError: the plan would exceed the memory limit (``PlanTooLarge``).
-        Interrupted: SIGINT or SIGTERM while planning.
-    """
-    with interruptible():
-        try:
-            return planner.plan(resolved.spec), None
-        except planner.PlanError as exc:
-            return None, exc
+    def __init__(self, run: RunDir, walk: WalkConfig, manifest: dict[str, Any], n_ticks: int, stack: ExitStack):
+        self.run, self.walk, self.manifest, self.n_ticks, self.stack = run, walk, manifest, n_ticks, stack
+        self.recorder: Recorder | None = None
+        self.progress: Progress | None = None
+        self.next_flush = FLUSH_PERIOD
+        self.last_time: float | None = None
 
+    def started(self, plant: Scene, nominal: Scene) -> None:
+        self.manifest["mujoco_options"] = mujoco_options(plant.model)
+        self.manifest["robot_mass"] = nominal.mass
+        write_json(self.run.file("manifest.json"), self.manifest)
+        if self.walk.video:
+            self.recorder = self.stack.enter_context(Recorder(plant, self.run.file("walk.mp4")))
+        dt = plant.model.opt.timestep
+        self.progress = Progress(self.n_ticks * dt, self.walk.out.name, enabled=None if self.walk.progress else False)
+        self.stack.callback(self.progress.close)
 
-class _Loop:
-    """The closed loop of one walk and what it recorded (kept when it stops early)."""
+    def event(self, kind: str, **fields: Any) -> None:
+        self.run.event(kind, **fields)
 
-    def __init__(self) -> None:
-        self.log: TickLog | None = None
-        self.detector: EventDetector | None = None
-        self.wall = 0.0
-
-
-def _simulate(
-    resolved: Resolved, plan: planner.Plan, run: RunDir, loop: _Loop, manifest: dict[str, Any], n_ticks: int
-) -> Failure | None:
-    """Scene, IK, controller and the tick loop (``n_ticks`` of them, as the memory check counted);
-    returns the failure that ended the walk, if any.
-
-    Raises:
-        Interrupted: SIGINT or SIGTERM (what was recorded so far stays in ``loop``).
-        Exception: the typed errors of the layers below (recorded by the caller).
-    """
-    walk = resolved.walk
-    noise = HeightNoise(walk.terrain_noise, walk.terrain_correlation) if walk.terrain_noise > 0 else None
-    rng = np.random.default_rng(np.random.SeedSequence(walk.seed, spawn_key=(NOISE_STREAM,)))
-    scene = build_scene(plan, robot=walk.robot, noise=noise, rng=rng)
-    data, robot = scene.data, scene.robot
-    manifest["mujoco_options"] = mujoco_options(scene.model)
-    manifest["robot_mass"] = scene.mass
-    write_json(run.file("manifest.json"), manifest)
-    # the walk starts in the scene's own start state (its stance, lowered so that every sole
-    # contact exists at t = 0); the IK trajectory starts from that configuration
-    jt = solve_plan(scene.model, plan, config=walk.ik, q_start=scene.data.qpos, robot=robot)
-    controller = WholeBodyController(
-        scene.model, plan, jt, walk.controller, friction=plan.terrain.friction, robot=robot
-    )
-    simulator = Simulator(scene)
-    meter = Meter.for_scene(scene)
-    dt = scene.model.opt.timestep
-    loop.log = log = TickLog(n_ticks, plan)
-    loop.detector = detector = EventDetector(plan)
-    sites = {s: foot.site for s, foot in robot.feet.items()}
-    corners = {s: foot.sole.corners for s, foot in robot.feet.items()}  # (4, 3), sole frame
-    progress = Progress(n_ticks * dt, walk.out.name, enabled=None if walk.progress else False)
-    next_flush = FLUSH_PERIOD
-    failure: Failure | None = None
-    with ExitStack() as stack:
-        recorder = stack.enter_context(Recorder(scene, run.file("walk.mp4"))) if walk.video else None
-        loop0 = time.perf_counter()
-        try:
-            for _ in range(n_ticks):
-                tick = controller.compute(data)
-                if controller.failed:
-                    detail = controller.failure_detail
-                    t = float(data.time)
-                    message = f"controller failure at t = {t:.3f} s: {controller.failure}"
-                    failure = Failure(
-                        FailureKind.CONTROLLER,
-                        message,
-                        t,
-                        step_at(plan, t)[0],
-                        detail.quantity if detail else None,
-                        detail.value if detail else None,
-                        detail.limit if detail else None,
-                        (detail.joint,) if detail and detail.joint else (),
-                    )
-                    run.event("controller_failure", time=t, failure=failure.to_json())
-                    break
-                simulator.step(tick.torque)
-                m = meter.sample(data)
-                log.record(tick, m, data, sites, robot.torso_body)
-                soles = {s: data.site_xpos[i] for s, i in sites.items()}
-                bottoms = {
-                    s: float(np.min(soles[s][2] + corners[s] @ data.site_xmat[i].reshape(3, 3)[2]))
-                    for s, i in sites.items()
-                }
-                for text in detector.update(float(data.time), m, soles, bottoms):
-                    run.event("walk", time=float(data.time), text=text)
-                if not tick.qp.success:
-                    run.event("qp_failure", time=float(data.time), status=tick.qp.status, mode=tick.mode)
-                failure = fall(scene, data)
-                if failure is not None:
-                    run.event("fell", time=float(data.time), failure=failure.to_json())
-                    break
-                if recorder is not None:
-                    recorder.capture(data)
-                if data.time >= next_flush:
-                    log.flush(run.path)
-                    next_flush += FLUSH_PERIOD
-                progress.update(float(data.time))
-        finally:
-            loop.wall = time.perf_counter() - loop0
-            progress.close()
-    return failure
+    def tick(self, data: mujoco.MjData, log: TickLog) -> None:
+        t = float(data.time)
+        self.last_time = t
+        if self.recorder is not None:
+            self.recorder.capture(data)
+        if t >= self.next_flush:
+            log.flush(self.run.path)
+            self.next_flush += FLUSH_PERIOD
+        if self.progress is not None:
+            self.progress.update(t)
 
 
-def _finish(
-    run: RunDir,
-    resolved: Resolved,
-    plan: planner.Plan | None,
-    loop: _Loop,
-    failure: Failure | None,
-    status: RunStatus,
-    interrupted: str | None,
-    wall0: float,
-) -> dict[str, Any]:
+def _finish(run: RunDir, resolved: Resolved, result: EpisodeResult, status: RunStatus, wall0: float) -> dict[str, Any]:
     """Metrics (every fixed key), the whole log, plots, then the status: the run's last writes."""
     wall_time = time.perf_counter() - wall0
-    log, detector = loop.log, loop.detector
-    if plan is not None and log is not None and detector is not None and log.n > 0:
-        arrays = log.view()
+    plan, log = result.plan, result.log
+    if plan is not None and log is not None and len(log) > 0:
+        arrays = dict(log.arrays)
         finish_log(run.path, arrays)
-        metrics = compute_metrics(
-            plan,
-            arrays,
-            detector.events.touchdowns,
-            detector.events.apexes,
-            fell=failure is not None and failure.kind is FailureKind.FELL,
-            failure=failure,
-            wall_time=loop.wall,
-        )
         try:
             from experiments.plots import plot_walk  # noqa: PLC0415 (matplotlib only when needed)
 
             plot_walk(plan, arrays, run.file("plots"))
         except (ValueError, RuntimeError) as exc:
             run.event("plot_error", error=str(exc))
-    else:
-        metrics = empty_metrics(plan, failure=failure, wall_time=loop.wall)
-    metrics["interrupted"] = interrupted
+    metrics = result.metrics.to_dict()
+    failure = _with_traceback(run, result)
+    metrics["failure"] = None if failure is None else failure.to_json()
+    metrics["interrupted"] = result.interrupted
     metrics["run_wall_time"] = wall_time
     write_json(run.file("metrics.json"), metrics)
     run.set_status(
         status,
         config_hash=resolved.hash,
         failure=None if failure is None else failure.to_json(),
-        interrupted=interrupted,
+        interrupted=result.interrupted,
     )
     run.close()
     return metrics
 
 
+def _with_traceback(run: RunDir, result: EpisodeResult) -> Failure | None:
+    """The result's failure; a bug's traceback goes to ``traceback.txt`` and its message says so."""
+    failure = result.failure
+    if failure is not None and failure.kind is FailureKind.INTERNAL and result.traceback:
+        write_text(run.file("traceback.txt"), result.traceback)
+        return Failure(FailureKind.INTERNAL, f"{failure.message} (traceback in {run.file('traceback.txt')})")
+    return failure
+
+
 @contextmanager
-def _uninterrupted(active: bool) -> Iterator[None]:
-    """Ignore SIGINT inside the block when ``active`` (a second Ctrl-C must not lose the record)."""
-    old = None
-    if active:
+def _uninterrupted() -> Iterator[None]:
+    """Ignore SIGINT and SIGTERM inside the block: the run's last records take seconds, and a
+    signal then must not leave ``status.json`` at ``running``.
+    """
+    old: dict[int, Any] = {}
+    for s in (signal.SIGINT, signal.SIGTERM):
         try:
-            old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+            old[s] = signal.signal(s, signal.SIG_IGN)
         except ValueError:  # not the main thread
-            old = None
+            pass
     try:
         yield
     finally:
-        if old is not None:
-            signal.signal(signal.SIGINT, old)
+        for signum, handler in old.items():
+            signal.signal(signum, handler)
+
+
+def _prepare(config: WalkConfig) -> Prepared:
+    with interruptible():
+        return prepare(config.episode, video=config.video)
 
 
 def run_walk(config: WalkConfig) -> WalkResult:
@@ -355,55 +242,46 @@ def run_walk(config: WalkConfig) -> WalkResult:
             is written).
         models.RobotError: the robot is missing or breaks the naming contract (nothing is written).
         experiments.errors.TooLarge: the walk would exceed the memory limit (nothing is written).
+        experiments.errors.ConfigError: a perturbation placed on a step the plan does not have.
         experiments.errors.RunDirError: the output directory cannot be used (``RunDirExists``: it
             holds a run and ``force`` is false).
         Interrupted: SIGINT or SIGTERM before the run directory was opened.
     """
     wall0 = time.perf_counter()
-    resolved = resolve(config)
-    plan, plan_error = _plan(resolved)
-    n_ticks = 0
-    if plan is not None:
-        n_ticks = check_walk_size(
-            samples(plan.duration, plan.spec.dt), plan.duration, config.tail, resolved.robot.timestep
-        )
+    prepared = _prepare(config)
+    resolved = prepared.resolved
+    if prepared.plan is not None:
+        push_times(prepared.plan, config.episode.perturbations.pushes)  # a bad push step: refused now
     run_id = new_run_id()
     run = RunDir(config.out, run_id, force=config.force)
     run.set_status(RunStatus.RUNNING, config_hash=resolved.hash)
-    manifest = _manifest(resolved, run_id)
+    manifest = _manifest(resolved, config, run_id)
     write_json(run.file("manifest.json"), manifest)
-    loop = _Loop()
-    failure: Failure | None = None
-    status, interrupted = RunStatus.DONE, None
-    try:
-        if plan_error is not None:
-            if plan_error.partial is not None:
-                write_text(run.file("plan.json"), plan_error.partial.to_json())
-            failure = from_exception(plan_error)
-            run.event("planner_failure", failure=failure.to_json())
+    if prepared.plan_error is not None:
+        if prepared.plan_error.partial is not None:
+            write_text(run.file("plan.json"), prepared.plan_error.partial.to_json())
+    else:
+        assert prepared.plan is not None
+        write_text(run.file("plan.json"), prepared.plan.to_json())
+    observer: _RunObserver | None = None
+    with ExitStack() as stack:
+        observer = _RunObserver(run, config, manifest, prepared.n_ticks, stack)
+        if prepared.plan_error is not None:
+            result = run_prepared(prepared, observer)
+            run.event("planner_failure", failure=result.failure.to_json() if result.failure else None)
         else:
-            assert plan is not None
-            write_text(run.file("plan.json"), plan.to_json())
             with interruptible():
-                failure = _simulate(resolved, plan, run, loop, manifest, n_ticks)
-    except Interrupted as exc:
-        status, interrupted = RunStatus.INTERRUPTED, str(exc)
-        t = float(loop.log.arrays["t"][loop.log.n - 1]) if loop.log is not None and loop.log.n else None
-        run.event("interrupted", signal=interrupted, time=t)
-    except (planner.PlannerError, RobotError, ExperimentError) as exc:
-        failure = from_exception(exc)
-        run.event("failure", failure=failure.to_json())
-    except Exception as exc:  # the layers' typed errors and bugs: record them rather than lose the run
-        failure = from_exception(exc)
-        if failure.kind is FailureKind.INTERNAL:
-            write_text(run.file("traceback.txt"), traceback.format_exc())
-            failure = Failure(FailureKind.INTERNAL, f"{failure.message} (traceback in {run.file('traceback.txt')})")
-        run.event("failure", failure=failure.to_json())
-    if failure is not None and status is RunStatus.DONE:
+                result = run_prepared(prepared, observer)
+    status = RunStatus.DONE
+    if result.interrupted is not None:
+        status = RunStatus.INTERRUPTED
+        run.event("interrupted", signal=result.interrupted, time=observer.last_time if observer else None)
+    elif result.failure is not None:
         status = RunStatus.FAILED
-    with _uninterrupted(interrupted is not None):  # an interrupted run's record takes seconds: let it finish
-        metrics = _finish(run, resolved, plan, loop, failure, status, interrupted, wall0)
-    return WalkResult(metrics, config.out, status, failure, resolved.hash)
+    with _uninterrupted():
+        metrics = _finish(run, resolved, result, status, wall0)
+    failure = None if metrics["failure"] is None else Failure.from_json(metrics["failure"])
+    return WalkResult(metrics, config.out, status, failure, resolved.hash, result)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -424,15 +302,55 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="run directory (new or empty)")
     p.add_argument("--force", action="store_true", help="replace a run already in --out (its files are removed)")
     p.add_argument("--video", action="store_true", help="render walk.mp4 (offscreen)")
-    p.add_argument(
-        "--terrain-noise", type=float, default=0.0, metavar="M", help="heightfield noise std unknown to the planner"
-    )
-    p.add_argument(
-        "--terrain-correlation", type=float, default=NOISE_CORRELATION, metavar="L", help="its smoothing length, m"
-    )
+    add_perturbation_arguments(p)
     p.add_argument("--tail", type=float, default=TAIL, help="s simulated after the plan ends")
     p.add_argument("--no-progress", action="store_true")
     return p
+
+
+def add_perturbation_arguments(p: argparse.ArgumentParser) -> None:
+    """The perturbation options (:mod:`experiments.perturbations`) of ``walk`` and ``sweep``."""
+    g = p.add_argument_group("perturbations (unknown to the planner and the controller)")
+    g.add_argument("--push", action="append", default=[], metavar="T:DVX:DVY", help="velocity change at time T")
+    g.add_argument(
+        "--push-phase",
+        action="append",
+        default=[],
+        metavar="STEP:FRACTION:DVX:DVY",
+        help="velocity change at FRACTION of step STEP's single support",
+    )
+    g.add_argument("--mass-error", type=float, default=0.0, metavar="F", help="simulated masses x (1 + F)")
+    g.add_argument("--com-offset", type=float, default=0.0, metavar="DX", help="simulated torso CoM moved DX m forward")
+    g.add_argument("--torque-scale", type=float, default=1.0, metavar="S", help="simulated actuator limits x S")
+    g.add_argument(
+        "--sensor-noise", type=float, default=0.0, metavar="SIGMA", help="noise on the state read, rad (10x on rates)"
+    )
+    g.add_argument("--delay", type=int, default=0, metavar="K", help="ticks between computing and applying torques")
+    g.add_argument(
+        "--terrain-noise", type=float, default=0.0, metavar="M", help="heightfield noise std unknown to the planner"
+    )
+    g.add_argument(
+        "--terrain-correlation", type=float, default=NOISE_CORRELATION, metavar="L", help="its smoothing length, m"
+    )
+
+
+def perturbations_from_args(args: argparse.Namespace) -> Perturbations:
+    """The :class:`Perturbations` of parsed arguments.
+
+    Raises:
+        experiments.errors.ConfigError: a malformed or out-of-range value.
+    """
+    pushes = tuple(parse_push(t) for t in args.push) + tuple(parse_push_phase(t) for t in args.push_phase)
+    return Perturbations(
+        pushes=pushes,
+        mass_error=args.mass_error,
+        com_offset=args.com_offset,
+        torque_scale=args.torque_scale,
+        sensor_noise=args.sensor_noise,
+        delay=args.delay,
+        terrain_noise=args.terrain_noise,
+        terrain_correlation=args.terrain_correlation,
+    )
 
 
 def summary(metrics: Mapping[str, Any]) -> str:
@@ -470,19 +388,17 @@ def config_from_args(args: argparse.Namespace) -> WalkConfig:
         planner.SpecError: a malformed ``--set``.
         experiments.errors.ConfigError: a value out of range.
     """
-    return WalkConfig(
-        out=Path(args.out),
+    episode = EpisodeConfig(
         preset=args.preset,
         spec_path=Path(args.spec) if args.spec else None,
         seed=args.seed,
         overrides=parse_sets(args.set),
-        video=args.video,
-        terrain_noise=args.terrain_noise,
-        terrain_correlation=args.terrain_correlation,
-        tail=args.tail,
-        progress=not args.no_progress,
-        force=args.force,
         robot=args.robot,
+        tail=args.tail,
+        perturbations=perturbations_from_args(args),
+    )
+    return WalkConfig(
+        out=Path(args.out), episode=episode, video=args.video, progress=not args.no_progress, force=args.force
     )
 
 

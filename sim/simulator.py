@@ -100,6 +100,14 @@ class Simulator:
                 self._diverged(_CHECKED[int(np.flatnonzero(after != before)[0])], start)
             mujoco.mj_getState(model, data, self._good, STATE)
 
+    def set_ctrl(self, ctrl: ArrayLike) -> None:
+        """Set ``data.ctrl`` for the next step, refusing a wrong shape or a non-finite value.
+
+        Raises:
+            ControlError: as :meth:`step` (``data.ctrl`` is not changed).
+        """
+        self._set_ctrl(ctrl)
+
     def _set_ctrl(self, ctrl: ArrayLike) -> None:
         c = np.asarray(ctrl, dtype=float)
         if c.shape != (self.model.nu,):

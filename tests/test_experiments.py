@@ -11,7 +11,8 @@ import pytest
 
 import planner
 from controllers.qp_backend import SparseQP
-from experiments import walk as walk_module
+from experiments import episode as episode_module
+from experiments.config import EpisodeConfig
 from experiments.metrics import METRIC_KEYS, Touchdown, compute_metrics, count_events
 from experiments.walk import WalkConfig, main, run_walk
 from experiments.walklog import load_log
@@ -164,16 +165,18 @@ class _FailingAfter(SparseQP):
 def test_a_controller_failure_mid_walk_is_a_failed_run_with_partial_records(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ):
-    real = walk_module.WholeBodyController
+    real = episode_module.WholeBodyController
 
     def failing(model, plan, jt, config=None, friction=None, robot=None):
         probe = real(model, plan, jt, config, friction=friction, robot=robot)
         qp = _FailingAfter(probe.p_mask, probe.a_mask, probe.config.qp, fail_after=1500)
         return real(model, plan, jt, config, friction=friction, solver=qp, robot=robot)
 
-    monkeypatch.setattr(walk_module, "WholeBodyController", failing)
+    monkeypatch.setattr(episode_module, "WholeBodyController", failing)
     out = tmp_path / "fail"
-    result = run_walk(WalkConfig(out=out, preset="flat", overrides={"n_steps": "4"}, progress=False))
+    result = run_walk(
+        WalkConfig(out=out, episode=EpisodeConfig(preset="flat", overrides={"n_steps": "4"}), progress=False)
+    )
     assert result.status == "failed"
     m = result.metrics
     assert m["failure"]["kind"] == "controller" and m["failure"]["message"].startswith("controller failure")
@@ -191,8 +194,7 @@ def test_a_plan_needing_more_friction_than_the_terrain_has_slips_and_then_falls(
     result = run_walk(
         WalkConfig(
             out=tmp_path / "ice",
-            preset="flat",
-            overrides={"n_steps": "4", "friction": "0.1"},
+            episode=EpisodeConfig(preset="flat", overrides={"n_steps": "4", "friction": "0.1"}),
             progress=False,
         )
     )
@@ -224,8 +226,12 @@ def test_an_internal_error_is_a_failed_run_with_its_traceback_kept(tmp_path: Pat
     def broken(*args: object, **kwargs: object) -> None:
         raise RuntimeError("injected bug")
 
-    monkeypatch.setattr(walk_module, "solve_plan", broken)
-    result = run_walk(WalkConfig(out=tmp_path / "bug", preset="flat", overrides={"n_steps": "3"}, progress=False))
+    monkeypatch.setattr(episode_module, "solve_plan", broken)
+    result = run_walk(
+        WalkConfig(
+            out=tmp_path / "bug", episode=EpisodeConfig(preset="flat", overrides={"n_steps": "3"}), progress=False
+        )
+    )
     failure = result.metrics["failure"]
     assert result.status == "failed" and failure["kind"] == "internal"
     assert failure["message"].startswith("RuntimeError: injected bug") and result.exit_code == 70

@@ -20,9 +20,11 @@ import planner
 from controllers.ik import solve_plan
 from controllers.wbc import WholeBodyController
 from experiments.budget import walk_bytes
-from experiments.config import MAX_NOISE, WalkConfig, resolve
+from experiments.config import EpisodeConfig, WalkConfig, resolve
+from experiments.episode import NOISE_STREAM
 from experiments.metrics import METRIC_KEYS
-from experiments.walk import NOISE_STREAM, main, run_walk
+from experiments.perturbations import MAX_NOISE
+from experiments.walk import main, run_walk
 from experiments.walklog import PARTIAL_DIR, TickLog, finish_log, load_log
 from planner.budget import PLAN_BYTES_PER_SAMPLE, PlanTooLarge, samples
 from planner.presets import build_preset
@@ -281,12 +283,14 @@ def test_one_ctrl_c_stops_the_report_no_queued_walk_starts_and_no_report_is_writ
 def test_a_walk_is_bitwise_deterministic(tmp_path: Path) -> None:
     runs = []
     for name in ("a", "b"):
-        config = WalkConfig(out=tmp_path / name, preset="flat", overrides={"n_steps": "3"}, progress=False)
+        config = WalkConfig(
+            out=tmp_path / name, episode=EpisodeConfig(preset="flat", overrides={"n_steps": "3"}), progress=False
+        )
         result = run_walk(config)
         assert result.status == "done"
         runs.append((load_log(tmp_path / name), result.metrics, result.config_hash))
     (log_a, m_a, h_a), (log_b, m_b, h_b) = runs
-    assert h_a == h_b == resolve(config).hash
+    assert h_a == h_b == resolve(config.episode).hash
     assert log_a is not None and log_b is not None and log_a.keys() == log_b.keys()
     for k in log_a.keys() - TIMING:
         assert np.array_equal(log_a[k], log_b[k], equal_nan=True), k

@@ -116,7 +116,9 @@ def test_a_run_is_reused_only_when_its_configuration_hash_is_the_same(tmp_path: 
     assert main([*args, "--terrain-noise", "0.001"]) == 0
     assert "0 of 1 runs reused" in capsys.readouterr().out
     manifest = json.loads((run / "manifest.json").read_text())
-    assert manifest["config_hash"] != first and manifest["config"]["resolved"]["terrain_noise"]["amplitude"] == 0.001
+    assert (
+        manifest["config_hash"] != first and manifest["config"]["resolved"]["perturbations"]["terrain_noise"] == 0.001
+    )
     assert "heightfield noise unknown to the planner: 1 mm" in (out / "report.md").read_text()
 
 

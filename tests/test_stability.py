@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 import models
+from experiments.config import EpisodeConfig
 from experiments.walk import WalkConfig, run_walk
 
 MODELS = Path(models.__file__).resolve().parent
@@ -42,7 +43,8 @@ def test_the_biped_walks_ten_steps_within_the_targets(
 ) -> None:
     overrides = {} if double_support is None else {"double_support_fraction": double_support}
     out = tmp_path / preset
-    result = run_walk(WalkConfig(out=out, preset=preset, overrides=overrides, robot=MODELS / robot, progress=False))
+    episode = EpisodeConfig(preset=preset, overrides=overrides, robot=MODELS / robot)
+    result = run_walk(WalkConfig(out=out, episode=episode, progress=False))
     m = result.metrics
     assert m["fell"] is False and m["failure"] is None, m["failure"]
     assert m["steps_planned"] == 10 and m["steps_completed"] == 10

@@ -1,0 +1,247 @@
+"""``python -m experiments.robustness``: the documented robustness sweeps, and the section they
+generate (``docs/robustness.md``, and a headline table in the README between its robustness
+markers).
+
+    python -m experiments.robustness --out runs/robustness [--doc docs/robustness.md] [--readme README.md]
+        [--presets flat,slope] [--only FAMILY,...] [--set K=V ...] [--jobs N] [--executor process|ray]
+
+Each family (:data:`FAMILIES`) is one ``experiments.sweep`` grid per preset, in
+``OUT/PRESET/FAMILY/`` (re-running resumes every one of them; its baseline, every axis nominal,
+is in the same grid):
+
+* ``push_sagittal`` / ``push_lateral``: dv = +-0.15, +-0.3 m/s forward / sideways, at 4 phases
+  (1/8, 3/8, 5/8, 7/8) of the single support of step ``DEFAULT_PUSH_STEP``;
+* ``friction``: mu = 0.3, 0.4, 0.5, 0.7 (and the presets' 1.0 as the baseline);
+* ``model``: mass and inertia -15 % .. +15 %, torso CoM -2 / +2 cm (one axis each, so two
+  grids in one family);
+* ``sensor_noise``: sigma 0.5, 1, 2, 5 mrad (velocities 10x), over ``NOISY_SEEDS`` seeds;
+* ``delay``: 1, 2, 3 ticks;
+* ``terrain_noise``: 2, 5, 10 mm (correlation 0.1 m), over ``NOISY_SEEDS`` seeds;
+* ``torque_scale``: actuator limits x 0.5, 0.7, 0.85.
+
+The deterministic families run one seed: on ``flat`` and ``slope`` the seed changes only the
+noise streams, so more seeds would repeat the same walk bitwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from experiments.config import EpisodeConfig
+from experiments.errors import ExperimentError
+from experiments.executors import EXECUTORS
+from experiments.exits import exit_for
+from experiments.sweep import run_sweep, write_summary
+from experiments.trials import Axis, build_grid, nominal_value, parse_axis
+from models.errors import RobotError
+from models.robot import DEFAULT_ROBOT
+from planner import exitcodes
+from planner.atomic import write_text
+from planner.errors import PlannerError
+from planner.spec import parse_sets
+
+NOISY_SEEDS = 3
+PHASES = "0.125,0.375,0.625,0.875"
+BEGIN = "<!-- robustness:begin -->"
+END = "<!-- robustness:end -->"
+
+
+@dataclass(frozen=True)
+class Family:
+    """One kind of disturbance: one or more grids (each a list of axes) and its seeds."""
+
+    name: str
+    grids: tuple[tuple[str, ...], ...]
+    seeds: int = 1
+    what: str = ""
+
+
+FAMILIES = (
+    Family("push_sagittal", (("push_dvx=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}"),), what="pushes forward/back"),
+    Family("push_lateral", (("push_dvy=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}"),), what="pushes sideways"),
+    Family("friction", (("friction=0.3,0.4,0.5,0.7",),), what="terrain friction"),
+    Family("model", (("mass_error=-0.15,-0.075,0.075,0.15",), ("com_offset=-0.02,0.02",)), what="model error"),
+    Family("sensor_noise", (("sensor_noise=0.0005,0.001,0.002,0.005",),), NOISY_SEEDS, "sensor noise"),
+    Family("delay", (("delay=1,2,3",),), what="actuation delay (ticks)"),
+    Family("terrain_noise", (("terrain_noise=0.002,0.005,0.01",),), NOISY_SEEDS, "unknown terrain noise (m)"),
+    Family("torque_scale", (("torque_scale=0.5,0.7,0.85",),), what="actuator limits"),
+)
+
+
+def _grid_dir(out: Path, preset: str, family: Family, i: int) -> Path:
+    return out / preset / (family.name if len(family.grids) == 1 else f"{family.name}-{i}")
+
+
+def run_all(
+    out: Path,
+    presets: Sequence[str],
+    families: Sequence[Family],
+    overrides: Mapping[str, str],
+    robot: Path,
+    *,
+    executor: str,
+    jobs: int | None,
+) -> tuple[dict[str, dict[str, dict[str, Any]]], bool]:
+    """Run every grid; returns per preset, per grid directory name, its summary (and whether a
+    Ctrl-C stopped it).
+    """
+    results: dict[str, dict[str, dict[str, Any]]] = {}
+    for preset in presets:
+        base = EpisodeConfig(preset=preset, overrides=dict(overrides), robot=robot)
+        results[preset] = {}
+        for family in families:
+            for i, grid in enumerate(family.grids):
+                axes = [parse_axis(a) for a in grid]
+                trials = build_grid(base, axes, family.seeds)
+                where = _grid_dir(out, preset, family, i)
+                sys.stderr.write(f"== {preset} / {where.name}\n")
+                records, stopped = run_sweep(trials, where, executor=executor, jobs=jobs)
+                if stopped:
+                    return results, True
+                command = _command(preset, axes, family.seeds, overrides, where)
+                summary = write_summary(records, axes, {a.name: nominal_value(a, base) for a in axes}, where, command)
+                results[preset][where.name] = {"family": family, "axes": axes, "summary": summary, "dir": where}
+    return results, False
+
+
+def _command(preset: str, axes: Sequence[Axis], seeds: int, overrides: Mapping[str, str], out: Path) -> str:
+    sets = " ".join(f"--set {k}={v}" for k, v in overrides.items())
+    ax = " ".join(f"--axis {a.name}={','.join(str(v) for v in a.values)}" for a in axes)
+    return f"python -m experiments.sweep --preset {preset} {sets} {ax} --seeds {seeds} --out {out}".replace("  ", " ")
+
+
+def _pct(s: Mapping[str, Any]) -> str:
+    return "n/a" if not s.get("trials") else f"{s['survived']}/{s['trials']}"
+
+
+def _mm(v: Any) -> str:
+    return "n/a" if v is None else f"{v * 1e3:.1f}"
+
+
+def _limits(entry: Mapping[str, Any]) -> str:
+    """The extremes of a grid's first axis in words."""
+    summary, axes = entry["summary"], entry["axes"]
+    parts = []
+    if summary.get("push_directions"):
+        for deg, ext in summary["push_directions"].items():
+            parts.append(f"{deg} deg: {ext['largest_survived'] if ext['largest_survived'] is not None else 'none'}")
+        return "largest dv survived at every phase: " + ", ".join(parts)
+    info = summary["per_axis"][axes[0].name]
+    for direction, ext in info["extremes"].items():
+        parts.append(
+            f"{direction}: survived to {ext['largest_survived'] if ext['largest_survived'] is not None else 'none'}"
+            + (f", failed from {ext['smallest_failed']}" if ext["smallest_failed"] is not None else "")
+        )
+    return "; ".join(parts)
+
+
+def table(results: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> list[str]:
+    """The headline table: per preset and grid, survival, baseline, limits, margins."""
+    rows = [
+        "| preset | disturbance | values | survived (perturbed) | baseline | limits | friction margin p05, worst | "
+        "CoM error rms, worst (mm) | failures |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for preset, grids in results.items():
+        for e in grids.values():
+            s, fam = e["summary"], e["family"]
+            values = "; ".join(f"{a.name} {','.join(str(v) for v in a.values)}" for a in e["axes"])
+            m = s["perturbed"]["margins"]
+            fails = ", ".join(f"{k} {n}" for k, n in sorted(s["failures"].items())) or "none"
+            worst_mu = m["friction_margin_p05"]["worst"]
+            rows.append(
+                f"| {preset} | {fam.what} | {values} | {_pct(s['perturbed'])} | {_pct(s['baseline'])} | "
+                f"{_limits(e)} | {'n/a' if worst_mu is None else f'{worst_mu:.2f}'} | "
+                f"{_mm(m['com_error_rms']['worst'])} | {fails} |"
+            )
+    return rows
+
+
+def document(results: Mapping[str, Mapping[str, Mapping[str, Any]]], command: str, out: Path) -> str:
+    """``docs/robustness.md``."""
+    lines = [
+        "# Robustness",
+        "",
+        f"Generated by `{command}`; do not edit by hand. Each row is one `python -m experiments.sweep` grid, "
+        "its baseline (no perturbation, the same seeds) in the same grid. A trial survives when the robot does "
+        "not fall, nothing fails (controller, IK, simulation) and every planned step is completed. Margins are "
+        "over the surviving trials. The controller plays the plan by the clock and never replans: these are "
+        "today's limits, the baseline for closing the loop.",
+        "",
+        *table(results),
+        "",
+        "## Each grid",
+        "",
+    ]
+    for preset, grids in results.items():
+        for name, e in grids.items():
+            lines.append(f"- {preset} / {name}: `{e['dir'] / 'sweep.md'}`")
+    return "\n".join(lines) + "\n"
+
+
+def update_readme(readme: Path, rows: Sequence[str], command: str) -> None:
+    """Rewrite the README's robustness block.
+
+    Raises:
+        ExperimentError: the README has no robustness markers.
+    """
+    text = readme.read_text(encoding="utf-8")
+    if BEGIN not in text or END not in text:
+        raise ExperimentError(f"{readme} has no {BEGIN} ... {END} section to update")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    note = f"Generated by `{command}`; do not edit by hand. Details: [docs/robustness.md](docs/robustness.md)."
+    body = [BEGIN, note, "", *rows, END]
+    write_text(readme, head + "\n".join(body) + tail)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point (module docstring)."""
+    p = argparse.ArgumentParser(prog="python -m experiments.robustness", description=__doc__.split("\n\n")[0])
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--doc", type=Path, default=None, help="write the section here (e.g. docs/robustness.md)")
+    p.add_argument("--readme", type=Path, default=None, help="README whose robustness block to rewrite")
+    p.add_argument("--presets", default="flat,slope")
+    p.add_argument("--only", default=None, help="comma-separated families (default: all)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--robot", type=Path, default=DEFAULT_ROBOT)
+    p.add_argument("--jobs", type=int, default=None)
+    p.add_argument("--executor", choices=EXECUTORS, default="process")
+    args = p.parse_args(argv)
+    given = sys.argv[1:] if argv is None else list(argv)
+    command = "python -m experiments.robustness " + " ".join(shlex.quote(a) for a in given)
+    try:
+        names = {f.name for f in FAMILIES}
+        only = [n.strip() for n in args.only.split(",")] if args.only else sorted(names)
+        unknown = [n for n in only if n not in names]
+        if unknown:
+            raise ExperimentError(f"--only: unknown families {unknown}; expected some of {sorted(names)}")
+        families = [f for f in FAMILIES if f.name in only]
+        presets = [s.strip() for s in args.presets.split(",") if s.strip()]
+        results, stopped = run_all(
+            args.out, presets, families, parse_sets(args.set), args.robot, executor=args.executor, jobs=args.jobs
+        )
+        if stopped:
+            return exitcodes.INTERRUPTED
+        rows = table(results)
+        if args.doc is not None:
+            args.doc.parent.mkdir(parents=True, exist_ok=True)
+            write_text(args.doc, document(results, command, args.out))
+        if args.readme is not None:
+            update_readme(args.readme, rows, command)
+    except (PlannerError, RobotError, ExperimentError, OSError) as exc:
+        code, message = exit_for(exc) or (exitcodes.INTERNAL, str(exc))
+        print(message, file=sys.stderr)
+        return code
+    print("\n".join(rows))
+    return exitcodes.OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())
