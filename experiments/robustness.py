@@ -124,6 +124,10 @@ def _mm(v: Any) -> str:
     return "n/a" if v is None else f"{v * 1e3:.1f}"
 
 
+def _count(v: Any) -> str:
+    return "n/a" if v is None else f"{v:g}"
+
+
 def _limits(entry: Mapping[str, Any]) -> str:
     """The extremes of a grid's first axis in words."""
     summary, axes = entry["summary"], entry["axes"]
@@ -145,8 +149,8 @@ def table(results: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> list[str]:
     """The headline table: per preset and grid, survival, baseline, limits, margins."""
     rows = [
         "| preset | disturbance | values | survived (perturbed) | baseline | limits | friction margin p05, worst | "
-        "CoM error rms, worst (mm) | failures |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "CoM error rms, worst (mm) | slip events, worst | failures |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for preset, grids in results.items():
         for e in grids.values():
@@ -158,7 +162,7 @@ def table(results: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> list[str]:
             rows.append(
                 f"| {preset} | {fam.what} | {values} | {_pct(s['perturbed'])} | {_pct(s['baseline'])} | "
                 f"{_limits(e)} | {'n/a' if worst_mu is None else f'{worst_mu:.2f}'} | "
-                f"{_mm(m['com_error_rms']['worst'])} | {fails} |"
+                f"{_mm(m['com_error_rms']['worst'])} | {_count(m['slip_events']['worst'])} | {fails} |"
             )
     return rows
 

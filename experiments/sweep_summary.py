@@ -5,8 +5,8 @@
 * Per axis, in each direction from its nominal value, the largest deviation every trial at which
   survived and the smallest at which one failed; for pushes, per direction of (dvx, dvy) (to the
   nearest 45 deg) the largest magnitude survived by every trial.
-* Margins across the grid: friction margin p05, CoM tracking error rms, landing error max
-  (median and worst over the surviving trials), and the failures by kind.
+* Margins across the grid: friction margin p05, CoM tracking error rms, landing error max, slip
+  events (median and worst over the surviving trials), and the failures by kind.
 * The baseline (every axis nominal) on the same terms, beside the perturbed trials.
 """
 
@@ -20,8 +20,8 @@ from pathlib import Path
 from typing import Any
 
 DIRECTION_STEP = 45.0  # deg, push directions are binned to this
-MARGINS = ("friction_margin_p05", "com_error_rms", "landing_error_max")
-WORST = {"friction_margin_p05": min, "com_error_rms": max, "landing_error_max": max}
+MARGINS = ("friction_margin_p05", "com_error_rms", "landing_error_max", "slip_events")
+WORST = {"friction_margin_p05": min, "com_error_rms": max, "landing_error_max": max, "slip_events": max}
 
 
 def _key(v: Any) -> str:
@@ -213,8 +213,8 @@ def markdown(summary: Mapping[str, Any], command: str, images: Sequence[Path] = 
         "(survival: no fall, no failure, every planned step completed).",
         "",
         "| | survived | friction margin p05 median (worst) | CoM error rms median (worst) "
-        "| landing error max median (worst) |",
-        "|---|---|---|---|---|",
+        "| landing error max median (worst) | slip events median (worst) |",
+        "|---|---|---|---|---|---|",
     ]
     for name in ("baseline", "perturbed"):
         s = summary[name]
@@ -223,7 +223,8 @@ def markdown(summary: Mapping[str, Any], command: str, images: Sequence[Path] = 
         lines.append(
             f"| {name} | {_pct(s)} | {_fmt(mu['median'])} ({_fmt(mu['worst'])}) "
             f"| {_fmt(com['median'], 1e3, ' mm')} ({_fmt(com['worst'], 1e3, ' mm')}) "
-            f"| {_fmt(land['median'], 1e3, ' mm')} ({_fmt(land['worst'], 1e3, ' mm')}) |"
+            f"| {_fmt(land['median'], 1e3, ' mm')} ({_fmt(land['worst'], 1e3, ' mm')}) "
+            f"| {_fmt(m['slip_events']['median'])} ({_fmt(m['slip_events']['worst'])}) |"
         )
     lines += ["", "## Success rate per axis value", ""]
     for axis, info in summary["per_axis"].items():
