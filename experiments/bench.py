@@ -96,7 +96,7 @@ def run(
     verdict = "met" if rtf >= TARGET_RTF else "NOT met"
     lines = [
         f"closed loop on preset '{preset}' ({len(plan.steps)} steps, {sim_time:.2f} s simulated at 1 kHz; "
-        f"IK {ik_time:.2f} s)",
+        f"IK and controller set-up {ik_time:.2f} s)",
         f"  QP solve (OSQP): median {med(solves) * 1e6:.0f} us, p99 {_percentile(solves, 99) * 1e6:.0f} us",
         f"  whole control tick (compute): median {med(ticks) * 1e6:.0f} us, p99 {_percentile(ticks, 99) * 1e6:.0f} us",
         f"  real-time factor, controller + physics: {rtf:.2f} (target >= {TARGET_RTF:g}: {verdict})",

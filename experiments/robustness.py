@@ -26,6 +26,7 @@ noise streams, so more seeds would repeat the same walk bitwise.
 from __future__ import annotations
 
 import argparse
+import os
 import shlex
 import sys
 from collections.abc import Mapping, Sequence
@@ -38,13 +39,14 @@ from experiments.errors import ExperimentError
 from experiments.executors import EXECUTORS
 from experiments.exits import exit_for
 from experiments.sweep import run_sweep, write_summary
-from experiments.trials import Axis, build_grid, nominal_value, parse_axis
+from experiments.trials import DEFAULT_PUSH_STEP, Axis, build_grid, nominal_value, parse_axis
 from models.errors import RobotError
 from models.robot import DEFAULT_ROBOT
 from planner import exitcodes
-from planner.atomic import write_text
+from planner.atomic import copy_file, write_text
 from planner.errors import PlannerError
 from planner.spec import parse_sets
+from sim.perturb import PUSH_DURATION
 
 NOISY_SEEDS = 3
 PHASES = "0.125,0.375,0.625,0.875"
@@ -167,7 +169,29 @@ def table(results: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> list[str]:
     return rows
 
 
-def document(results: Mapping[str, Mapping[str, Mapping[str, Any]]], command: str, out: Path) -> str:
+def publish(results: Mapping[str, Mapping[str, Mapping[str, Any]]], doc: Path) -> dict[tuple[str, str], Path]:
+    """Copy every grid's ``sweep.md``, ``summary.json`` and heat maps next to the document
+    (``DOC_DIR/robustness/PRESET/GRID/``); returns where each went.
+    """
+    where = {}
+    for preset, grids in results.items():
+        for name, e in grids.items():
+            dest = doc.parent / "robustness" / preset / name
+            dest.mkdir(parents=True, exist_ok=True)
+            for f in [e["dir"] / "sweep.md", e["dir"] / "summary.json", *sorted(e["dir"].glob("heat_*.png"))]:
+                if f.is_file():
+                    copy_file(f, dest / f.name)
+            where[(preset, name)] = dest
+    return where
+
+
+def document(
+    results: Mapping[str, Mapping[str, Mapping[str, Any]]],
+    command: str,
+    out: Path,
+    published: Mapping[tuple[str, str], Path] | None = None,
+    doc: Path | None = None,
+) -> str:
     """``docs/robustness.md``."""
     lines = [
         "# Robustness",
@@ -178,6 +202,12 @@ def document(results: Mapping[str, Mapping[str, Mapping[str, Any]]], command: st
         "over the surviving trials. The controller plays the plan by the clock and never replans: these are "
         "today's limits, the baseline for closing the loop.",
         "",
+        f"Pushes fall at a fraction of the single support of step {DEFAULT_PUSH_STEP} (0 = forward, 90 = the "
+        f"robot's left), each an impulse over {PUSH_DURATION * 1e3:.0f} ms distributed by link mass; sensor noise "
+        "sigma on joint angles and base orientation (rad), 10 sigma on rates; terrain noise is a heightfield "
+        "unknown to the planner (standard deviation, correlation 0.1 m). The limits column: going out from the "
+        "nominal value, the largest deviation every trial survived and the first with a failure.",
+        "",
         *table(results),
         "",
         "## Each grid",
@@ -185,7 +215,12 @@ def document(results: Mapping[str, Mapping[str, Mapping[str, Any]]], command: st
     ]
     for preset, grids in results.items():
         for name, e in grids.items():
-            lines.append(f"- {preset} / {name}: `{e['dir'] / 'sweep.md'}`")
+            dest = (published or {}).get((preset, name))
+            if dest is not None and doc is not None:
+                rel = os.path.relpath(dest / "sweep.md", doc.parent)
+                lines.append(f"- {preset} / {name}: [{rel}]({rel}) (trials in `{e['dir']}`)")
+            else:
+                lines.append(f"- {preset} / {name}: `{e['dir'] / 'sweep.md'}`")
     return "\n".join(lines) + "\n"
 
 
@@ -236,7 +271,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         rows = table(results)
         if args.doc is not None:
             args.doc.parent.mkdir(parents=True, exist_ok=True)
-            write_text(args.doc, document(results, command, args.out))
+            published = publish(results, args.doc)
+            write_text(args.doc, document(results, command, args.out, published, args.doc))
         if args.readme is not None:
             update_readme(args.readme, rows, command)
     except (PlannerError, RobotError, ExperimentError, OSError) as exc:

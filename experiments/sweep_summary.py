@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 DIRECTION_STEP = 45.0  # deg, push directions are binned to this
+POSITION_AXES = ("push_step", "push_fraction")
 MARGINS = ("friction_margin_p05", "com_error_rms", "landing_error_max", "slip_events")
 WORST = {"friction_margin_p05": min, "com_error_rms": max, "landing_error_max": max, "slip_events": max}
 
@@ -122,7 +123,8 @@ def summarise(records: Sequence[Mapping[str, Any]], axes: Sequence[str], nominal
         per_axis[axis] = {
             "values": [_key(v) for v in values],
             "rate": {_key(v): _rate(groups[_key(v)]) for v in values},
-            "extremes": _extremes(records, axis, nominal.get(axis)),
+            # where a push falls is not its size: no extremes for the push's step and phase
+            "extremes": {} if axis in POSITION_AXES else _extremes(records, axis, nominal.get(axis)),
         }
     pairs = {}
     for i, a in enumerate(axes):
@@ -189,9 +191,9 @@ def heat_maps(summary: Mapping[str, Any], out: Path) -> list[Path]:
     return files
 
 
-def _fmt(v: Any, scale: float = 1.0, unit: str = "") -> str:
+def _fmt(v: Any, scale: float = 1.0, unit: str = "", none: str = "n/a") -> str:
     if v is None:
-        return "n/a"
+        return none
     if isinstance(v, float):
         return f"{v * scale:.3g}{unit}"
     return f"{v}{unit}"
@@ -233,8 +235,8 @@ def markdown(summary: Mapping[str, Any], command: str, images: Sequence[Path] = 
         lines.append(f"- **{axis}** (nominal {nominal}): {cells}")
         for direction, ext in info["extremes"].items():
             lines.append(
-                f"  - {direction}: largest survived by every trial {_fmt(ext['largest_survived'])}, "
-                f"smallest with a failure {_fmt(ext['smallest_failed'])}"
+                f"  - {direction}: largest survived by every trial {_fmt(ext['largest_survived'], none='none')}, "
+                f"smallest with a failure {_fmt(ext['smallest_failed'], none='none')}"
             )
     if summary["push_directions"]:
         lines += [
@@ -247,8 +249,8 @@ def markdown(summary: Mapping[str, Any], command: str, images: Sequence[Path] = 
         ]
         for deg, ext in summary["push_directions"].items():
             lines.append(
-                f"| {deg} | {_fmt(ext['largest_survived'], unit=' m/s')} "
-                f"| {_fmt(ext['smallest_failed'], unit=' m/s')} |"
+                f"| {deg} | {_fmt(ext['largest_survived'], unit=' m/s', none='none')} "
+                f"| {_fmt(ext['smallest_failed'], unit=' m/s', none='none')} |"
             )
     if summary["pairs"]:
         lines += ["", "## Pairs of axes", ""]
