@@ -4,11 +4,13 @@ An axis is ``NAME=V1,V2,...``. Perturbation axes (:data:`PERTURBATION_AXES`) set
 :class:`experiments.perturbations.Perturbations`; ``push_dvx``/``push_dvy``/``push_step``/
 ``push_fraction`` describe one push per trial (at ``push_fraction`` of step ``push_step``'s single
 support; defaults ``DEFAULT_PUSH_STEP`` and ``DEFAULT_PUSH_FRACTION``; no push while both dv are 0);
-``friction`` and any other name are ``--set`` keys of the preset or spec (checked when the grid is
-built). The grid is the product of the axes times the seeds ``0 .. seeds - 1``; the *baseline*
-(every axis at its nominal value: the base configuration, with only the perturbations given
-outside the axes) is added for each seed when the grid does not hold it, so that every sweep
-measures today's behaviour beside the perturbed one. Grid points that are the same episode (a
+``controller.NAME`` sweeps a number of the whole-body controller's settings
+(:func:`controller_fields`, e.g. ``controller.friction_safety``); ``friction`` and any other name
+are ``--set`` keys of the preset or spec (checked when the grid is built). The grid is the
+product of the axes times the seeds ``0 .. seeds - 1``; the *baseline* (every axis at its
+nominal value: the base configuration, with only the perturbations given outside the axes) is
+added for each seed when the grid does not hold it, so that every sweep measures today's
+behaviour beside the perturbed one. Grid points that are the same episode (a
 push fraction with no push) share a hash and are run once.
 
 :func:`run_trial` runs one trial in whatever process calls it (the executors call it in workers)
@@ -22,14 +24,16 @@ import math
 import time
 import traceback
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from controllers.wbc import WBCConfig
 from experiments.config import EpisodeConfig, resolve
 from experiments.errors import ConfigError
 from experiments.failure import Failure, FailureKind, from_exception
 from experiments.perturbations import Perturbations, PushSpec
+from planner.presets import PRESETS, PresetParams, fit
 from planner.spec import parse_value
 
 PUSH_AXES = ("push_dvx", "push_dvy", "push_step", "push_fraction")
@@ -42,6 +46,7 @@ PERTURBATION_AXES = (
     "terrain_correlation",
     "torque_scale",
 )
+CONTROLLER_PREFIX = "controller."  # an axis on a number of the whole-body controller's settings
 DEFAULT_PUSH_STEP = 2  # the step whose single support a sweep's push falls in
 DEFAULT_PUSH_FRACTION = 0.5
 MAX_TRIALS = 100_000  # a larger grid is refused (a typo in an axis, not a sweep)
@@ -57,12 +62,21 @@ class Axis:
 
     @property
     def kind(self) -> str:
-        """``push``, ``perturbation`` or ``set``."""
+        """``push``, ``perturbation``, ``controller`` or ``set``."""
         if self.name in PUSH_AXES:
             return "push"
         if self.name in PERTURBATION_AXES:
             return "perturbation"
+        if self.name.startswith(CONTROLLER_PREFIX):
+            return "controller"
         return "set"
+
+
+def controller_fields() -> tuple[str, ...]:
+    """The whole-body controller's scalar settings an axis can sweep (``controller.NAME``)."""
+    return tuple(
+        f.name for f in fields(WBCConfig) if f.type in ("float", "int", float, int) and f.name != "refresh_kinematics"
+    )
 
 
 def parse_axis(text: str) -> Axis:
@@ -80,7 +94,12 @@ def parse_axis(text: str) -> Axis:
         raise ConfigError(f"--axis {name}: an empty value in {rest!r}")
     if len(set(raw)) != len(raw):
         raise ConfigError(f"--axis {name}: a value repeated in {rest!r}")
-    if name in PUSH_AXES or name in PERTURBATION_AXES:
+    if name.startswith(CONTROLLER_PREFIX) and name[len(CONTROLLER_PREFIX) :] not in controller_fields():
+        raise ConfigError(
+            f"--axis {name}: not a controller setting; expected controller.NAME with NAME one of "
+            + ", ".join(controller_fields())
+        )
+    if name in PUSH_AXES or name in PERTURBATION_AXES or name.startswith(CONTROLLER_PREFIX):
         values: list[Any] = []
         for v in raw:
             x = parse_value(v)
@@ -96,8 +115,9 @@ def parse_axis(text: str) -> Axis:
 
 
 def nominal_value(axis: Axis, base: EpisodeConfig) -> Any:
-    """The axis's value in the unperturbed episode (for a ``--set`` key the base does not set, the
-    resolved spec's top-level field of that name, e.g. ``friction``; ``None`` when it has none).
+    """The axis's value in the unperturbed episode (for a ``--set`` key the base does not set:
+    the preset's parameter of that name, fitted to the robot, e.g. ``apex_velocity``, else the
+    resolved spec's top-level field, e.g. ``friction``; ``None`` when there is neither).
     """
     if axis.name in ("push_dvx", "push_dvy"):
         return 0.0
@@ -107,9 +127,14 @@ def nominal_value(axis: Axis, base: EpisodeConfig) -> Any:
         return DEFAULT_PUSH_FRACTION
     if axis.kind == "perturbation":
         return getattr(base.perturbations, axis.name)
+    if axis.kind == "controller":
+        return getattr(base.controller, axis.name[len(CONTROLLER_PREFIX) :])
     if axis.name in base.overrides:
         return base.overrides[axis.name]
-    value = resolve(base).config["spec"].get(axis.name)
+    resolved = resolve(base)
+    if base.preset is not None and axis.name in {f.name for f in fields(PresetParams)}:
+        return getattr(fit(PRESETS[base.preset].defaults, resolved.body), axis.name)  # the preset's own, fitted
+    value = resolved.config["spec"].get(axis.name)
     return value if isinstance(value, int | float | str) and not isinstance(value, bool) else None
 
 
@@ -151,9 +176,20 @@ def episode_of(base: EpisodeConfig, values: Mapping[str, Any], seed: int) -> Epi
             fraction=float(values.get("push_fraction", DEFAULT_PUSH_FRACTION)),
         )
         pert = replace(pert, pushes=(*pert.pushes, push))
-    sets = {k: str(v) for k, v in values.items() if k not in PUSH_AXES and k not in PERTURBATION_AXES}
+    controller = base.controller
+    tuned = {k[len(CONTROLLER_PREFIX) :]: v for k, v in values.items() if k.startswith(CONTROLLER_PREFIX)}
+    if tuned:
+        try:
+            controller = replace(controller, **tuned)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError(f"--axis controller.*: {exc}") from None
+    sets = {
+        k: str(v)
+        for k, v in values.items()
+        if k not in PUSH_AXES and k not in PERTURBATION_AXES and not k.startswith(CONTROLLER_PREFIX)
+    }
     overrides = {**base.overrides, **sets}
-    return replace(base, seed=seed, overrides=overrides, perturbations=pert)
+    return replace(base, seed=seed, overrides=overrides, perturbations=pert, controller=controller)
 
 
 def build_grid(base: EpisodeConfig, axes: Sequence[Axis], seeds: int) -> list[Trial]:

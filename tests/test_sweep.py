@@ -34,6 +34,12 @@ def test_axes_parse_and_refuse_bad_values() -> None:
     assert parse_axis("push_dvy=0.1,0.3") == Axis("push_dvy", (0.1, 0.3))
     assert parse_axis("delay=0,2") == Axis("delay", (0, 2))
     assert parse_axis("friction=0.4,1").values == ("0.4", "1")  # a --set key, checked by the spec
+    assert parse_axis("controller.friction_safety=0.85,1").values == (0.85, 1)
+    with pytest.raises(ConfigError, match="not a controller setting"):
+        parse_axis("controller.bogus=1")
+    (nominal, tuned) = build_grid(BASE, [parse_axis("controller.friction_safety=0.85")], seeds=1)
+    assert nominal.baseline and nominal.config.controller.friction_safety == 0.7
+    assert tuned.config.controller.friction_safety == 0.85 and tuned.hash != nominal.hash
     for bad, needle in [
         ("push_dvy", "NAME=V1"),
         ("delay=1.5", "integers"),
@@ -56,6 +62,9 @@ def test_the_grid_is_the_product_times_the_seeds_with_the_baseline_added() -> No
     assert push.dv == (0.0, 0.3) and push.step == 2 and pushed.config.perturbations.delay == 2
     # a grid that already holds the nominal point gets no second baseline
     assert len(build_grid(BASE, [parse_axis("delay=0,1")], seeds=1)) == 2
+    # a preset parameter's nominal value is the preset's own (fitted to the robot)
+    (base_trial, _) = build_grid(BASE, [parse_axis("apex_velocity=0.5")], seeds=1)
+    assert base_trial.baseline and base_trial.values == {"apex_velocity": 0.45}
 
 
 def test_a_bad_set_axis_is_refused_when_the_grid_is_built() -> None:
