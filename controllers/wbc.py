@@ -169,6 +169,13 @@ class WBCConfig:
             any direction up to 0.65 mu (the 4-sided pyramid at 0.6 allowed only 0.42 mu along
             the sole axes, which the 10 deg slope's 0.18 mu of standing shear plus the walking
             shear on lightly loaded corners exceeds).
+        friction_hard: 0 (the default): the pyramid at ``friction_safety`` is a hard constraint.
+            Otherwise, in (friction_safety, 1]: the hard pyramid is at friction_hard · mu and the
+            one at friction_safety · mu becomes soft: each corner's shear may exceed it by a slack
+            s_i >= 0 (the same on its 8 facets, at most (friction_hard - friction_safety) mu
+            cos(pi/8) f_n,i), costing ``friction_slack_weight`` s_i^2: an infeasible demand then
+            uses friction the margin held back instead of failing the QP or the motion.
+        friction_slack_weight: cost of the soft pyramid's slack, per N^2.
         min_normal_force: least normal force per corner of a stance foot, in [N].
         max_normal_force: largest normal force per corner, in [N].
         com_gains: CoM PD gains (on plan CoM position and velocity).
@@ -190,6 +197,8 @@ class WBCConfig:
     """
 
     friction_safety: float = 0.7
+    friction_hard: float = 0.0
+    friction_slack_weight: float = 0.01
     min_normal_force: float = 5.0
     max_normal_force: float = 1500.0
     com_gains: PDGains = field(default_factory=lambda: PDGains.critical(8.0))
@@ -209,6 +218,15 @@ class WBCConfig:
     def __post_init__(self) -> None:
         if not (0 < self.friction_safety <= 1):
             raise ValueError(f"WBCConfig.friction_safety must be in (0, 1], got {self.friction_safety!r}")
+        if self.friction_hard != 0.0 and not (self.friction_safety < self.friction_hard <= 1):
+            raise ValueError(
+                f"WBCConfig.friction_hard must be 0 (off) or in (friction_safety = {self.friction_safety!r}, 1], "
+                f"got {self.friction_hard!r}"
+            )
+        if not (math.isfinite(self.friction_slack_weight) and self.friction_slack_weight > 0):
+            raise ValueError(
+                f"WBCConfig.friction_slack_weight must be finite and > 0, got {self.friction_slack_weight!r}"
+            )
         if not (0 <= self.min_normal_force < self.max_normal_force < math.inf):
             raise ValueError(
                 f"WBCConfig needs 0 <= min_normal_force < max_normal_force < inf, got "
@@ -262,6 +280,8 @@ class TickResult:
         com_reference: the plan's CoM at this tick, in [m].
         qdd: (nv,) the QP's accelerations (zeros when not applied).
         tick_time: wall time of ``compute``, in [s].
+        friction_slack: the largest corner slack of the soft friction pyramid the applied solve
+            used, in [N] (0 without ``friction_hard``).
     """
 
     time: float
@@ -275,6 +295,7 @@ class TickResult:
     com_reference: FloatArray
     qdd: FloatArray
     tick_time: float
+    friction_slack: float = 0.0
 
 
 def chain_mask(model: mujoco.MjModel) -> NDArray[np.bool_]:
@@ -324,7 +345,11 @@ class WholeBodyController:
        contact sample;
     4. friction (32 per foot): inscribed 8-sided pyramids cos(j pi/4) t_i,1 + sin(j pi/4) t_i,2
        ≤ mu_qp cos(pi/8) f_n,i (j = 0..7) of every corner force phi = K S_v v̂,
-       mu_qp = friction_safety · mu_terrain ≤ mu_terrain;
+       mu_qp = friction_safety · mu_terrain ≤ mu_terrain; with ``friction_hard`` the pyramid is
+       soft: each corner's 8 rows get - s_i (a slack variable per corner, 8 more columns after
+       v̂_R, cost ``friction_slack_weight`` s_i²) and 16 more rows bound it, 0 ≤ s_i ≤
+       (friction_hard - friction_safety) mu cos(pi/8) f_n,i, so the hard limit is the pyramid at
+       friction_hard · mu;
     5. normal forces (4 per foot): f_min ≤ f_n,i ≤ f_max for a stance foot, f_n,i = 0 for a swing
        foot (with 4. this zeroes all its forces). The corner forces being unilateral keeps each
        foot's CoP inside its sole; there is no separate CoP row.
@@ -422,8 +447,12 @@ class WholeBodyController:
         nv = m.nv
         nj = nv - FREE_DOFS
         self._nv = nv
-        self.n = nv + 2 * NV_CONTACT
-        # row blocks: dynamics | torques | stance soles | friction | normal forces
+        soft = self.config.friction_hard > 0
+        self.n = nv + 2 * NV_CONTACT + (2 * CORNERS if soft else 0)
+        # the soft pyramid's slacks, one per corner (only with friction_hard)
+        c_s0 = nv + 2 * NV_CONTACT
+        self._c_s = [slice(c_s0 + CORNERS * i, c_s0 + CORNERS * (i + 1)) for i in range(2)] if soft else []
+        # row blocks: dynamics | torques | stance soles | friction | normal forces | slack bounds
         self._r_con = [slice(nv + WRENCH * i, nv + WRENCH * (i + 1)) for i in range(2)]
         self._r_con_all = slice(nv, nv + 2 * WRENCH)
         n_fric = PYRAMID_ROWS * CORNERS
@@ -431,7 +460,11 @@ class WholeBodyController:
         self._r_fric = [slice(r_fric0 + n_fric * i, r_fric0 + n_fric * (i + 1)) for i in range(2)]
         r_norm0 = r_fric0 + 2 * n_fric
         self._r_norm = [slice(r_norm0 + CORNERS * i, r_norm0 + CORNERS * (i + 1)) for i in range(2)]
-        self.m = r_norm0 + 2 * CORNERS
+        r_slack0 = r_norm0 + 2 * CORNERS
+        self._r_slack = (
+            [slice(r_slack0 + 2 * CORNERS * i, r_slack0 + 2 * CORNERS * (i + 1)) for i in range(2)] if soft else []
+        )
+        self.m = r_slack0 + (4 * CORNERS if soft else 0)
         self._c_w = [slice(nv + NV_CONTACT * i, nv + NV_CONTACT * (i + 1)) for i in range(2)]
         # scaling of the contact variables: corner normals, shear, yaw moment
         weight = robot.weight
@@ -457,6 +490,12 @@ class WholeBodyController:
             a_mask[self._r_con[i], :nv] = foot_dofs[i][None, :]
             a_mask[self._r_fric[i], self._c_w[i]] = np.abs(fric_rows[i]) > _STRUCTURAL
             a_mask[self._r_norm[i], self._c_w[i]] = np.abs(norm_rows[i]) > _STRUCTURAL
+        slack_rows = self._slack_rows(norm_rows) if soft else []
+        for i in range(len(self._c_s)):
+            fric_cols, bound_a, bound_v = slack_rows[i]
+            a_mask[self._r_fric[i], self._c_s[i]] = fric_cols != 0
+            a_mask[self._r_slack[i], self._c_s[i]] = bound_a != 0
+            a_mask[self._r_slack[i], self._c_w[i]] = np.abs(bound_v) > _STRUCTURAL
         p_mask = np.zeros((self.n, self.n), dtype=bool)
         p_mask[:nv, :nv] = True
         p_mask[np.arange(self.n), np.arange(self.n)] = True
@@ -476,6 +515,14 @@ class WholeBodyController:
             self._A[self._r_norm[i], self._c_w[i]] = np.where(a_mask[self._r_norm[i], self._c_w[i]], norm_rows[i], 0.0)
             self._l[self._r_fric[i]] = -np.inf
             self._u[self._r_fric[i]] = 0.0
+        for i in range(len(self._c_s)):
+            fric_cols, bound_a, bound_v = slack_rows[i]
+            self._A[self._r_fric[i], self._c_s[i]] = fric_cols
+            self._A[self._r_slack[i], self._c_s[i]] = bound_a
+            self._A[self._r_slack[i], self._c_w[i]] = np.where(a_mask[self._r_slack[i], self._c_w[i]], bound_v, 0.0)
+            self._l[self._r_slack[i]] = np.concatenate([np.zeros(CORNERS), np.full(CORNERS, -np.inf)])
+            self._u[self._r_slack[i]] = np.concatenate([np.full(CORNERS, np.inf), np.zeros(CORNERS)])
+            self._P[self._c_s[i], self._c_s[i]] = self.config.friction_slack_weight
         self._tau_lo = robot.actuators.tau_min.copy()
         self._tau_hi = robot.actuators.tau_max.copy()
         # task rows: CoM 3 | angular momentum 3 | torso 3 | left sole 6 | right sole 6 | posture nj
@@ -532,6 +579,23 @@ class WholeBodyController:
         self._zero_forces = MappingProxyType({s: np.zeros(3) for s in SIDES})
         self._zero_corners = MappingProxyType({s: np.zeros((CORNERS, 3)) for s in SIDES})
         self._nan_margin = MappingProxyType({s: np.full(CORNERS, np.nan) for s in SIDES})
+
+    def _slack_rows(self, norm_rows: list[FloatArray]) -> list[tuple[FloatArray, FloatArray, FloatArray]]:
+        """Per foot, the soft pyramid's slack entries: in its friction rows (-1 on the facets of
+        its corner), and its bound rows s_i >= 0 and s_i - (friction_hard - friction_safety) mu
+        cos(pi/8) f_n,i <= 0 (slack columns, contact-variable columns).
+        """
+        out = []
+        gap = (
+            (self.config.friction_hard - self.config.friction_safety) * self.friction * math.cos(math.pi / PYRAMID_ROWS)
+        )
+        eye = np.eye(CORNERS)
+        for i in range(2):
+            fric_cols: FloatArray = np.asarray(-np.kron(eye, np.ones((PYRAMID_ROWS, 1))), dtype=np.float64)  # (32, 4)
+            bound_a: FloatArray = np.vstack([eye, eye])
+            bound_v: FloatArray = np.vstack([np.zeros((CORNERS, NV_CONTACT)), -gap * np.asarray(norm_rows[i])])
+            out.append((fric_cols, bound_a, bound_v))
+        return out
 
     def _prepare_rolling(self, pyramid: FloatArray, reg: FloatArray, a_mask: NDArray[np.bool_]) -> None:
         """Line contacts of a foot rolling about its toe or heel edge (:mod:`controllers.contacts`).
@@ -869,7 +933,9 @@ class WholeBodyController:
             c_map: Mapping[Side, FloatArray] = MappingProxyType({s: corners[i] for i, s in enumerate(SIDES)})
             m_map: Mapping[Side, FloatArray] = MappingProxyType({s: margin[i] for i, s in enumerate(SIDES)})
             qdd = x[: self._nv].copy()
+            slack = max((float(np.max(x[c])) for c in self._c_s), default=0.0)
         else:
+            slack = 0.0
             qdd = np.zeros(self._nv)
             f_map, c_map, m_map = self._zero_forces, self._zero_corners, self._nan_margin
         return TickResult(
@@ -884,4 +950,5 @@ class WholeBodyController:
             com_reference=self.ref.com[k],
             qdd=qdd,
             tick_time=time.perf_counter() - started,
+            friction_slack=max(slack, 0.0),
         )

@@ -212,6 +212,7 @@ def external_tick(t: float, torque: np.ndarray) -> TickResult:
         com_reference=nan3,
         qdd=np.zeros(0),
         tick_time=math.nan,
+        friction_slack=math.nan,
     )
 
 

@@ -14,7 +14,9 @@ The log is a mapping of arrays sampled every control tick (see :mod:`experiments
 * ``margins`` (n, K) the friction-cone margins 1 - |f_t|/(mu f_n) of every loaded MuJoCo contact
   (a contact with at least 15 N of normal force, the threshold that makes a foot loaded; NaN
   padding) and ``margins_all`` (n, K) those of every contact of a loaded foot, however light;
-  ``qp_margin_min`` (n,) the smallest margin of the QP's own forces;
+  ``qp_margin_min`` (n,) the smallest margin of the QP's own forces; ``qp_friction_slack`` (n,)
+  the soft friction pyramid's largest corner slack, N (0 with the hard one, NaN for an external
+  controller);
 * ``qp_ok`` (n,) bool, ``qp_solve_time`` (n,) s, ``tick_time`` (n,) s.
 
 plus the run's events: touchdowns (planned and realised foothold and time), apex crossings
@@ -60,6 +62,7 @@ METRIC_KEYS = (
     "friction_margin_min_all_contacts",
     "friction_margin_p05_all_contacts",
     "friction_margin_qp_min",
+    "qp_friction_slack_max",
     "cop_offset_max",
     "qp_failures",
     "qp_solve_time_median",
@@ -96,6 +99,7 @@ class Metrics:
     friction_margin_min_all_contacts: float | None
     friction_margin_p05_all_contacts: float | None
     friction_margin_qp_min: float | None
+    qp_friction_slack_max: float | None
     cop_offset_max: float | None
     qp_failures: int | None
     qp_solve_time_median: float | None
@@ -275,6 +279,10 @@ def compute_metrics(
         "friction_margin_min_all_contacts": float(np.min(margins_all)) if margins_all.size else None,
         "friction_margin_p05_all_contacts": float(np.percentile(margins_all, 5)) if margins_all.size else None,
         "friction_margin_qp_min": _nan_stat(np.min, np.asarray(log["qp_margin_min"], float)),
+        # the soft friction pyramid's largest corner slack (controllers.wbc.WBCConfig.friction_hard)
+        "qp_friction_slack_max": _nan_stat(np.max, np.asarray(log["qp_friction_slack"], float))
+        if "qp_friction_slack" in log
+        else None,
         "cop_offset_max": cop_offset,
         "qp_failures": int(np.count_nonzero(~qp_ok)),
         "qp_solve_time_median": _nan_stat(np.median, solve),

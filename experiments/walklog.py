@@ -78,6 +78,7 @@ class TickLog:
             "qp_mode": np.zeros(n, dtype=np.int8),
             "qp_iterations": np.zeros(n, dtype=np.int32),
             "qp_solve_time": f(),
+            "qp_friction_slack": f(),
             "tick_time": f(),
             "pelvis_height": f(),
             "torso_tilt": f(),
@@ -132,6 +133,7 @@ class TickLog:
         a["qp_mode"][i] = MODES.get(tick.mode, -1)
         a["qp_iterations"][i] = tick.qp.iterations
         a["qp_solve_time"][i] = tick.qp.solve_time
+        a["qp_friction_slack"][i] = tick.friction_slack
         a["tick_time"][i] = tick.tick_time
         a["pelvis_height"][i] = data.qpos[2]
         a["torso_tilt"][i] = math.acos(max(-1.0, min(1.0, float(data.xmat[torso][8]))))

@@ -259,3 +259,15 @@ def test_the_schedule_holds_a_late_foot_in_swing_then_times_out_as_a_failure() -
     assert not phases[side].stance and phases[side].late and schedule.failure is None
     schedule.update(land.land_time + 0.11, air, zero)
     assert schedule.failure is not None and "touchdown timeout" in schedule.failure and "step 1" in schedule.failure
+
+
+def test_the_soft_friction_pyramid_is_opt_in_and_validated() -> None:
+    from controllers.wbc import WBCConfig
+
+    with pytest.raises(ValueError, match="friction_hard"):
+        WBCConfig(friction_hard=0.5)  # below friction_safety
+    with pytest.raises(ValueError, match="friction_hard"):
+        WBCConfig(friction_hard=1.2)
+    with pytest.raises(ValueError, match="friction_slack_weight"):
+        WBCConfig(friction_hard=0.95, friction_slack_weight=0.0)
+    assert WBCConfig().friction_hard == 0.0  # off by default: the hard pyramid at friction_safety
