@@ -12,6 +12,9 @@ is in the same grid):
 * ``push_sagittal`` / ``push_lateral``: dv = +-0.15, +-0.3 m/s forward / sideways, at 4 phases
   (1/8, 3/8, 5/8, 7/8) of the single support of step ``DEFAULT_PUSH_STEP``;
 * ``friction``: mu = 0.3, 0.4, 0.5, 0.7 (and the presets' 1.0 as the baseline);
+* ``friction_soft``: the same with the whole-body QP's soft friction pyramid
+  (``controller.friction_hard`` 0.85, ``controller.friction_slack_weight`` 0.1; opt-in, the
+  baseline is the default controller);
 * ``model``: mass and inertia -15 % .. +15 %, torso CoM -2 / +2 cm (one axis each, so two
   grids in one family);
 * ``sensor_noise``: sigma 0.5, 1, 2, 5 mrad (velocities 10x), over ``NOISY_SEEDS`` seeds;
@@ -68,6 +71,11 @@ FAMILIES = (
     Family("push_sagittal", (("push_dvx=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}"),), what="pushes forward/back"),
     Family("push_lateral", (("push_dvy=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}"),), what="pushes sideways"),
     Family("friction", (("friction=0.3,0.4,0.5,0.7",),), what="terrain friction"),
+    Family(
+        "friction_soft",
+        (("friction=0.3,0.4,0.5,0.7", "controller.friction_hard=0.85", "controller.friction_slack_weight=0.1"),),
+        what="terrain friction, soft QP friction pyramid (opt-in)",
+    ),
     Family("model", (("mass_error=-0.15,-0.075,0.075,0.15",), ("com_offset=-0.02,0.02",)), what="model error"),
     Family("sensor_noise", (("sensor_noise=0.0005,0.001,0.002,0.005",),), NOISY_SEEDS, "sensor noise"),
     Family("delay", (("delay=1,2,3",),), what="actuation delay (ticks)"),

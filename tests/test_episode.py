@@ -85,3 +85,21 @@ class WalkEnvConformance(test_utils.EnvironmentTestMixin, unittest.TestCase):
 
     def make_object_under_test(self):  # type: ignore[no-untyped-def]
         return walk_env(EpisodeConfig(preset="flat", overrides={"n_steps": "2"}))
+
+
+def test_asking_for_the_observation_spec_does_not_move_the_sensor_noise() -> None:
+    from experiments.perturbations import Perturbations
+
+    config = EpisodeConfig(preset="flat", overrides={"n_steps": "2"}, perturbations=Perturbations(sensor_noise=0.001))
+    logs = []
+    for ask in (False, True):
+        env = walk_env(config)
+        policy = BuiltinPolicy(env)
+        timestep = env.reset()
+        for i in range(300):
+            if ask and i % 50 == 0:
+                env.observation_spec()
+                timestep.observation  # noqa: B018 (read again)
+            timestep = env.step(policy(timestep))
+        logs.append(env.episode.log.view()["com_sim"].copy())
+    assert np.array_equal(logs[0], logs[1])

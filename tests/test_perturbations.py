@@ -233,3 +233,23 @@ def test_the_walks_manifest_records_its_perturbations(tmp_path: Path) -> None:
     assert recorded["delay"] == 1 and recorded["sensor_noise"] == 0.0005
     assert recorded["pushes"] == [{"dv": [0.0, 0.05], "time": 0.5, "step": None, "fraction": None}]
     assert manifest["config"]["resolved"]["perturbations"] == recorded and result.config_hash == manifest["config_hash"]
+
+
+@pytest.mark.slow
+def test_terrain_noise_and_its_correlation_change_the_walk(nominal: EpisodeResult) -> None:
+    rough = _episode(terrain_noise=0.005)
+    smooth = _episode(terrain_noise=0.005, terrain_correlation=0.3)
+    assert nominal.log is not None and rough.log is not None and smooth.log is not None
+    n = min(len(nominal.log), len(rough.log), len(smooth.log))
+    com = [r.log.arrays["com_sim"][:n] for r in (nominal, rough, smooth)]  # type: ignore[union-attr]
+    assert not np.allclose(com[0], com[1], atol=1e-4) and not np.allclose(com[1], com[2], atol=1e-4)
+    # the heightfield itself: the same seed, another length, other heights
+    plan = planner.plan(build_preset("flat", overrides={"n_steps": "2"}))
+    from sim.terrain import HeightNoise, rasterize
+
+    fields = [
+        rasterize(plan.terrain, noise=HeightNoise(0.005, length), rng=np.random.default_rng(0)).heights
+        for length in (0.1, 0.3)
+    ]
+    assert fields[0].shape == fields[1].shape and not np.allclose(fields[0], fields[1])
+    assert np.std(np.diff(fields[1], axis=0)) < np.std(np.diff(fields[0], axis=0))  # longer: smoother
