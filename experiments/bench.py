@@ -21,7 +21,7 @@ import numpy as np
 
 import planner
 from experiments.config import EpisodeConfig
-from experiments.episode import Episode, builtin_controller, prepare, run_prepared
+from experiments.episode import Episode, Observer, controller_on, drive, ik_trajectory, prepare
 from experiments.errors import ExperimentError
 from experiments.exits import exit_for
 from models.errors import RobotError
@@ -59,7 +59,8 @@ def run(
     plan = prepared.plan
     episode = Episode(prepared)
     t0 = time.perf_counter()
-    controller = builtin_controller(episode)
+    jt = ik_trajectory(episode)
+    controller = controller_on(episode, jt)
     ik_time = time.perf_counter() - t0
     scene, data = episode.plant, episode.data
     n = int(plan.duration / scene.model.opt.timestep)
@@ -87,9 +88,11 @@ def run(
     control = time.perf_counter() - t0
     failed = controller.failed
 
-    # the whole episode as experiments.walk runs it (measurement, log, events, metrics)
-    result = run_prepared(prepared)
-    full = result.loop_wall_time
+    # the whole episode as experiments.walk runs it (measurement, log, events), the same IK
+    episode.reset()
+    clock: list[float] = []
+    failure = drive(episode, controller_on(episode, jt), Observer(), clock)
+    full = clock[0]
     sim_time = n * scene.model.opt.timestep
     rtf, rtf_full, rtf_physics = sim_time / control, sim_time / full, sim_time / physics
     med = statistics.median
@@ -100,13 +103,13 @@ def run(
         f"  QP solve (OSQP): median {med(solves) * 1e6:.0f} us, p99 {_percentile(solves, 99) * 1e6:.0f} us",
         f"  whole control tick (compute): median {med(ticks) * 1e6:.0f} us, p99 {_percentile(ticks, 99) * 1e6:.0f} us",
         f"  real-time factor, controller + physics: {rtf:.2f} (target >= {TARGET_RTF:g}: {verdict})",
-        f"  real-time factor, the whole episode (experiments.episode.run_episode: IK excluded, "
+        f"  real-time factor, the whole episode (experiments.episode's loop: IK excluded, "
         f"measurement and logging included): {rtf_full:.2f}",
         f"  baseline, physics alone (guarded mj_step, constant torques): {rtf_physics:.1f}; "
         f"ratio controller+physics / physics {rtf / rtf_physics:.3f}",
     ]
     print("\n".join(lines))
-    if failed or result.failure is not None:
+    if failed or failure is not None:
         print("  the walk FAILED during the benchmark: the figures cover the ticks before the failure")
         return 1
     return 0

@@ -391,10 +391,11 @@ def builtin_controller(episode: Episode) -> WholeBodyController:
     return controller_on(episode, ik_trajectory(episode))
 
 
-def _loop(episode: Episode, observer: Observer, clock: list[float]) -> Failure | None:
-    """The built-in controller driving ``episode`` to its end; returns the failure that ended it."""
+def drive(episode: Episode, controller: WholeBodyController, observer: Observer, clock: list[float]) -> Failure | None:
+    """``controller`` (the built-in one) driving ``episode`` to its end; returns the failure that
+    ended it and appends the loop's wall time to ``clock``.
+    """
     plan = episode.plan
-    controller = builtin_controller(episode)
     observer.started(episode.plant, episode.nominal)
     data = episode.data
     t0 = time.perf_counter()
@@ -440,7 +441,7 @@ def run_prepared(prepared: Prepared, observer: Observer | None = None) -> Episod
     clock: list[float] = []
     try:
         episode = Episode(prepared)
-        failure = _loop(episode, obs, clock)
+        failure = drive(episode, builtin_controller(episode), obs, clock)
     except Interrupted as exc:
         interrupted = str(exc)
     except Exception as exc:  # the layers' typed errors and bugs: record them rather than lose the run

@@ -13,7 +13,8 @@ trials.
   ``pip install -e '.[ray]'`` does here). Each trial is a task with one CPU.
 
 Both keep at most ``WINDOW x jobs`` trials in flight and hand every finished record to the
-caller's sink as it arrives, also when a KeyboardInterrupt stops them (the records already
+caller's sink as it arrives, also when an interrupt (SIGINT or SIGTERM raised by the sweep's
+:func:`experiments.rundir.interruptible`, or a KeyboardInterrupt) stops them (the records already
 finished are handed over first; trials under way are abandoned and re-run on resume). A trial
 whose worker died is a record with an internal failure, never an exception out of the sweep.
 """
@@ -90,7 +91,7 @@ def run_process(
 ) -> None:
     """Run ``trials`` on ``jobs`` worker processes, handing each record to ``sink`` as it
     finishes. A trial whose worker died is retried once in a new pool (a dead worker breaks every
-    trial of its pool), then recorded as an internal failure. On KeyboardInterrupt every record
+    trial of its pool), then recorded as an internal failure. On an interrupt every record
     already finished is still handed over before the workers are stopped.
     """
     queue = list(trials)

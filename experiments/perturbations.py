@@ -132,11 +132,6 @@ class Perturbations:
         """The plant's model error."""
         return ModelError(self.mass_error, self.com_offset, self.torque_scale)
 
-    @property
-    def none(self) -> bool:
-        """Whether nothing is perturbed."""
-        return self == Perturbations(terrain_correlation=self.terrain_correlation, push_duration=self.push_duration)
-
     def to_json(self) -> dict[str, object]:
         """Plain data (for the manifest and the run hash)."""
         return {

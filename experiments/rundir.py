@@ -20,7 +20,7 @@ import signal
 import time
 import uuid
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import AbstractContextManager, contextmanager
 from pathlib import Path
 from types import FrameType
 from typing import Any
@@ -133,13 +133,10 @@ class Interrupted(Exception):
 
 
 @contextmanager
-def interruptible() -> Iterator[None]:
-    """Turn SIGINT/SIGTERM into :class:`Interrupted` inside the block (restored after)."""
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        del frame
-        raise Interrupted(signal.Signals(signum).name)
-
+def _handling(handler: Any) -> Iterator[None]:
+    """SIGINT and SIGTERM handled by ``handler`` inside the block (restored after; outside the
+    main thread signals are left alone).
+    """
     old = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         for s in old:
@@ -151,3 +148,22 @@ def interruptible() -> Iterator[None]:
     finally:
         for s, h in old.items():
             signal.signal(s, h)
+
+
+def interruptible() -> AbstractContextManager[None]:
+    """Turn SIGINT/SIGTERM into :class:`Interrupted` inside the block (restored after), also when
+    the process started with SIGINT ignored (a background job).
+    """
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        del frame
+        raise Interrupted(signal.Signals(signum).name)
+
+    return _handling(handler)
+
+
+def uninterrupted() -> AbstractContextManager[None]:
+    """Ignore SIGINT and SIGTERM inside the block (restored after): for a run's last records,
+    which take seconds and must not leave ``status.json`` at ``running``.
+    """
+    return _handling(signal.SIG_IGN)

@@ -30,13 +30,10 @@ import argparse
 import json
 import os
 import shlex
-import signal
 import sys
 import time
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from types import FrameType
 from typing import Any, TextIO
 
 from experiments.errors import ConfigError, ExperimentError, RunDirError
@@ -45,6 +42,7 @@ from experiments.exits import exit_for
 from experiments.manifest import build_manifest
 from experiments.matrix import cpu_count
 from experiments.records import to_jsonable, write_json
+from experiments.rundir import Interrupted, interruptible
 from experiments.sweep_summary import heat_maps, markdown, summarise
 from experiments.trials import Axis, Trial, build_grid, default_base, nominal_value, parse_axis, trial_label
 from experiments.walk import add_perturbation_arguments, perturbations_from_args
@@ -118,7 +116,7 @@ def run_sweep(
 ) -> tuple[list[dict[str, Any]], bool]:
     """Run the trials not yet in ``out/trials.jsonl`` (each distinct episode once); returns one
     record per trial of this grid (labelled with that trial's axes) and whether the sweep was
-    interrupted (KeyboardInterrupt is caught).
+    interrupted (by SIGINT or SIGTERM, or a KeyboardInterrupt).
 
     Raises:
         RunDirError: ``out`` cannot be written.
@@ -151,9 +149,9 @@ def run_sweep(
                 progress.update(record, trial_label(trial))
 
             if todo:
-                with _signals_as_interrupt():
+                with interruptible():  # SIGINT and SIGTERM: stop the workers, keep the records
                     run(todo, jobs or cpu_count(), sink)
-    except KeyboardInterrupt:
+    except (Interrupted, KeyboardInterrupt):
         interrupted = True
         stream.write(f"interrupted: {progress.done} of {len(todo)} trials finished and kept; run the command again\n")
     except OSError as exc:
@@ -164,29 +162,6 @@ def run_sweep(
         if t.hash in done
     ]
     return records, interrupted
-
-
-@contextmanager
-def _signals_as_interrupt() -> Iterator[None]:
-    """SIGINT and SIGTERM stop the sweep as a Ctrl-C does (the workers are stopped, the records
-    kept), also when the sweep was started with SIGINT ignored (a background job).
-    """
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        del frame
-        raise KeyboardInterrupt(signal.Signals(signum).name)
-
-    old: dict[int, Any] = {}
-    for s in (signal.SIGINT, signal.SIGTERM):
-        try:
-            old[s] = signal.signal(s, handler)
-        except ValueError:  # not the main thread
-            pass
-    try:
-        yield
-    finally:
-        for signum, previous in old.items():
-            signal.signal(signum, previous)
 
 
 def write_summary(

@@ -35,11 +35,10 @@ already holds a run, 70 internal error (traceback in ``traceback.txt``), 130 int
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import time
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import ExitStack, contextmanager
+from collections.abc import Mapping, Sequence
+from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -56,7 +55,7 @@ from experiments.manifest import build_manifest, sha256_bytes
 from experiments.perturbations import NOISE_CORRELATION, Perturbations, parse_push, parse_push_phase, push_times
 from experiments.progress import Progress
 from experiments.records import write_json
-from experiments.rundir import Interrupted, RunDir, RunStatus, interruptible, new_run_id
+from experiments.rundir import Interrupted, RunDir, RunStatus, interruptible, new_run_id, uninterrupted
 from experiments.walklog import TickLog, finish_log
 from models.errors import RobotError
 from models.robot import DEFAULT_ROBOT
@@ -211,24 +210,6 @@ def _with_traceback(run: RunDir, result: EpisodeResult) -> Failure | None:
     return failure
 
 
-@contextmanager
-def _uninterrupted() -> Iterator[None]:
-    """Ignore SIGINT and SIGTERM inside the block: the run's last records take seconds, and a
-    signal then must not leave ``status.json`` at ``running``.
-    """
-    old: dict[int, Any] = {}
-    for s in (signal.SIGINT, signal.SIGTERM):
-        try:
-            old[s] = signal.signal(s, signal.SIG_IGN)
-        except ValueError:  # not the main thread
-            pass
-    try:
-        yield
-    finally:
-        for signum, handler in old.items():
-            signal.signal(signum, handler)
-
-
 def _prepare(config: WalkConfig) -> Prepared:
     with interruptible():
         return prepare(config.episode, video=config.video)
@@ -278,7 +259,7 @@ def run_walk(config: WalkConfig) -> WalkResult:
         run.event("interrupted", signal=result.interrupted, time=observer.last_time if observer else None)
     elif result.failure is not None:
         status = RunStatus.FAILED
-    with _uninterrupted():
+    with uninterrupted():
         metrics = _finish(run, resolved, result, status, wall0)
     failure = None if metrics["failure"] is None else Failure.from_json(metrics["failure"])
     return WalkResult(metrics, config.out, status, failure, resolved.hash, result)
