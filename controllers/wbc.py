@@ -38,6 +38,7 @@ from controllers.policy import MODE_SAFE, FailurePolicy, FailurePolicyConfig, Ti
 from controllers.qp_backend import QPSettings, QPSolution, SparseQP
 from controllers.references import SIDES, build_references
 from controllers.schedule import ContactSchedule, FootPhase, ScheduleConfig
+from controllers.step_adjust import StepAdjustConfig, StepAdjuster
 from controllers.tasks import PDGains, jacobian_rate_product, orientation_error
 from models.contract import CORNERS as CONTACT_CORNERS
 from models.contract import FREE_DOFS, HEEL_CORNERS, TOE_CORNERS
@@ -53,6 +54,7 @@ FREE_QPOS = 7  # qpos entries of the floating base (position + quaternion)
 WRENCH = 6  # rows of a 6-D sole task / constraint
 NV_CONTACT = CONTACT_VARIABLES  # contact variables per foot
 _TASK_ROWS_FIXED = 9  # CoM (3) + angular momentum (3) + torso orientation (3)
+MAX_REPLAN_GAIN = 2.0  # WBCConfig.lateral_replan's largest value (twice the Eq. 18 correction)
 _FD_MAX_DT = 5e-3  # s, longest tick gap over which Jacobians are finite-differenced
 _TORQUE_TOLERANCE = 1e-3  # share of the torque range a solution may exceed before it is rejected
 _LOADED = 0.5  # share of min_normal_force above which a QP corner force counts as loaded
@@ -187,6 +189,10 @@ class WBCConfig:
         unload_time: wrench-weight ramp before a planned lift-off, in [s].
         late_descent_speed: a late swing foot's target moves down along the foothold normal at
             this speed after its planned landing time, in [m/s].
+        lateral_replan: gain of the lateral foothold replanning from the measured CoM state
+            (:mod:`controllers.step_adjust`): 0 (the default) plays the plan's footholds, 1 solves
+            Eq. 18's condition again from the measured state, in [0, 2].
+        step_adjust: the replanning's other settings.
         refresh_kinematics: run ``mj_forward`` at the start of ``compute``. Needed after
             ``mj_step`` (whose derived quantities belong to the state before the step); turn it
             off when the caller runs ``mj_step1`` before ``compute`` and ``mj_step2`` after.
@@ -209,6 +215,8 @@ class WBCConfig:
     stance_damping: float = 10.0
     unload_time: float = 0.06
     late_descent_speed: float = 0.1
+    lateral_replan: float = 0.0
+    step_adjust: StepAdjustConfig = field(default_factory=StepAdjustConfig)
     refresh_kinematics: bool = True
     weights: WBCWeights = field(default_factory=WBCWeights)
     qp: QPSettings = field(default_factory=QPSettings)
@@ -231,6 +239,11 @@ class WBCConfig:
             raise ValueError(
                 f"WBCConfig needs 0 <= min_normal_force < max_normal_force < inf, got "
                 f"{self.min_normal_force!r}, {self.max_normal_force!r}"
+            )
+        if not (0.0 <= self.lateral_replan <= MAX_REPLAN_GAIN):
+            raise ValueError(
+                f"WBCConfig.lateral_replan must be in [0, {MAX_REPLAN_GAIN:g}], got {self.lateral_replan!r}; "
+                "hint: 0 plays the plan's footholds, 1 is the full Eq. 18 correction"
             )
         for name in ("angular_momentum_damping", "stance_damping", "unload_time", "late_descent_speed"):
             value = getattr(self, name)
@@ -277,11 +290,14 @@ class TickResult:
         friction_margin: per side, (4,) 1 - ‖f_t‖/(mu_terrain f_n) of those corner forces
             (nan for unloaded corners).
         stance: per side, whether the foot was in stance.
-        com_reference: the plan's CoM at this tick, in [m].
+        com_reference: the CoM reference the controller tracked at this tick: the plan's, laterally
+            translated by the replanning (:mod:`controllers.step_adjust`) when it is on, in [m].
         qdd: (nv,) the QP's accelerations (zeros when not applied).
         tick_time: wall time of ``compute``, in [s].
         friction_slack: the largest corner slack of the soft friction pyramid the applied solve
             used, in [N] (0 without ``friction_hard``).
+        foothold_targets: per side, where the controller sends (or holds) that foot's current
+            foothold, in [m]; ``None``: the plan's footholds (no replanning).
     """
 
     time: float
@@ -296,6 +312,7 @@ class TickResult:
     qdd: FloatArray
     tick_time: float
     friction_slack: float = 0.0
+    foothold_targets: Mapping[Side, tuple[float, float, float]] | None = None
 
 
 def chain_mask(model: mujoco.MjModel) -> NDArray[np.bool_]:
@@ -419,6 +436,20 @@ class WholeBodyController:
             (self.robot.feet[SIDES[0]].site, self.robot.feet[SIDES[1]].site),
         )
         self.schedule = ContactSchedule(plan, self.config.schedule)
+        self.adjuster = (
+            StepAdjuster(
+                plan,
+                self.config.lateral_replan,
+                self.config.com_gains.kp,
+                self.config.com_gains.kd,
+                0.5 * min(self.robot.feet[s].sole.width for s in SIDES),
+                self.config.step_adjust,
+            )
+            if self.config.lateral_replan > 0
+            else None
+        )
+        self._touchdowns_seen = 0
+        self._phases: Mapping[Side, FootPhase] | None = None
         self.policy = FailurePolicy(self.config.policy, self.robot.actuators.tau_min, self.robot.actuators.tau_max)
         self.sensor = ContactSensor(model, self.robot)
         self._foothold_rot = {id(f): matrix_from_quat(np.array(f.quat)) for f in plan.footholds}
@@ -685,7 +716,12 @@ class WholeBodyController:
         qd_j = data.qvel[FREE_DOFS:]
         touching = self.sensor.touching(data)
         phases = self.schedule.update(t, touching, {s: data.site_xpos[self._sites[i]] for i, s in enumerate(SIDES)})
+        self._phases = phases
         stance = MappingProxyType({s: phases[s].stance for s in SIDES})
+        if self.adjuster is not None and len(self.schedule.touchdowns) > self._touchdowns_seen:
+            for td in self.schedule.touchdowns[self._touchdowns_seen :]:
+                self.adjuster.landed(phases[td.side].foothold, float(td.position[1]))
+            self._touchdowns_seen = len(self.schedule.touchdowns)
         if self.policy.mode == MODE_SAFE:
             tau, mode = self.policy.apply(None, q_j, qd_j, self.policy.detail)
             return self._result(t, k, tau, mode, _skipped("skipped (safe mode)"), None, stance, started)
@@ -742,6 +778,17 @@ class WholeBodyController:
         g = cfg.com_gains
         com_err = ref.com[k] - data.subtree_com[pelvis]
         b[0:3] = ref.com_acceleration[k] + g.kp * com_err + g.kd * (ref.com_velocity[k] - tqd[0:3]) - ch_dot_qd[0:3]
+        if self.adjuster is not None:
+            self.adjuster.update(
+                t,
+                k,
+                data.subtree_com[pelvis],
+                tqd[0:3],
+                phases,
+                {s_: float(data.site_xpos[self._sites[i]][1]) for i, s_ in enumerate(SIDES)},
+            )
+            e, ed, edd = self.adjuster.com_offset(t)
+            b[1] += edd + g.kp * e + g.kd * ed
         b[3:6] = (
             ref.angular_momentum_rate[k]
             + cfg.angular_momentum_damping * (ref.angular_momentum[k] - tqd[3:6])
@@ -870,7 +917,8 @@ class WholeBodyController:
             r_ref = self._foothold_rot[id(hold)]
             speed = self.config.late_descent_speed
             normal = r_ref[:, 2]
-            p_ref = np.asarray(hold.position) - normal * (speed * (t - hold.land_time))
+            target = hold.position if self.adjuster is None else self.adjuster.target(hold)
+            p_ref = np.asarray(target) - normal * (speed * (t - hold.land_time))
             out[:3] = g.kp * (p_ref - p) + g.kd * (-speed * normal - twist[:3])
             out[3:] = g.kp * orientation_error(r_ref, r_site) - g.kd * twist[3:]
             return out
@@ -879,6 +927,9 @@ class WholeBodyController:
             + g.kp * (ref.sole_position[i][k] - p)
             + g.kd * (ref.sole_velocity[i][k] - twist[:3])
         )
+        if self.adjuster is not None:
+            dp, dv, da = self.adjuster.swing_offset(phase.foothold, t)
+            out[:3] += da + g.kp * dp + g.kd * dv
         out[3:] = (
             ref.sole_angular_acceleration[i][k]
             + g.kp * orientation_error(ref.sole_rotation[i][k], r_site)
@@ -947,8 +998,22 @@ class WholeBodyController:
             corner_forces=c_map,
             friction_margin=m_map,
             stance=stance,
-            com_reference=self.ref.com[k],
+            com_reference=self._com_reference(t, k),
             qdd=qdd,
             tick_time=time.perf_counter() - started,
             friction_slack=max(slack, 0.0),
+            foothold_targets=self._targets(),
         )
+
+    def _com_reference(self, t: float, k: int) -> FloatArray:
+        if self.adjuster is None:
+            return self.ref.com[k]
+        out = np.array(self.ref.com[k])
+        out[1] += self.adjuster.com_offset(t)[0]
+        return out
+
+    def _targets(self) -> Mapping[Side, tuple[float, float, float]] | None:
+        if self.adjuster is None or self._phases is None:
+            return None
+        adj = self.adjuster
+        return MappingProxyType({s: adj.target(self._phases[s].foothold) for s in SIDES})

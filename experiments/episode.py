@@ -29,6 +29,7 @@ import numpy as np
 import planner
 from controllers.ik import JointTrajectory, solve_plan
 from controllers.phases import step_at
+from controllers.step_adjust import Replan
 from controllers.wbc import QPStats, TickResult, WholeBodyController
 from experiments.budget import check_walk_size
 from experiments.config import EpisodeConfig, Resolved, resolve
@@ -324,7 +325,8 @@ class Episode:
             s: float(np.min(soles[s][2] + self._corners[s] @ data.site_xmat[i].reshape(3, 3)[2]))
             for s, i in self._sites.items()
         }
-        return m, self.detector.update(float(data.time), m, soles, bottoms)
+        targets = tick.foothold_targets if tick is not None else None
+        return m, self.detector.update(float(data.time), m, soles, bottoms, targets)
 
     def fallen(self) -> Failure | None:
         """Why the robot counts as fallen now, or ``None``."""
@@ -391,6 +393,23 @@ def builtin_controller(episode: Episode) -> WholeBodyController:
     return controller_on(episode, ik_trajectory(episode))
 
 
+def replan_record(r: Replan) -> dict[str, Any]:
+    """A foothold replan as plain data (``events.jsonl``)."""
+    return {
+        "time": r.time,
+        "step": r.step,
+        "side": r.side.value,
+        "com_y": r.com[0],
+        "com_vy": r.com[1],
+        "deviation_y": r.deviation[0],
+        "deviation_vy": r.deviation[1],
+        "planned_y": r.planned_y,
+        "old_y": r.old_y,
+        "new_y": r.new_y,
+        "clamped": r.clamped,
+    }
+
+
 def drive(episode: Episode, controller: WholeBodyController, observer: Observer, clock: list[float]) -> Failure | None:
     """``controller`` (the built-in one) driving ``episode`` to its end; returns the failure that
     ended it and appends the loop's wall time to ``clock``.
@@ -409,6 +428,12 @@ def drive(episode: Episode, controller: WholeBodyController, observer: Observer,
             _, events = episode.step(tick.torque, tick)
             for text in events:
                 observer.event("walk", time=float(data.time), text=text)
+            if controller.adjuster is not None and len(controller.adjuster.replans) > len(
+                episode.detector.events.replans
+            ):
+                for r in controller.adjuster.replans[len(episode.detector.events.replans) :]:
+                    episode.detector.events.replans.append(r)
+                    observer.event("replan", **replan_record(r))
             if not tick.qp.success:
                 observer.event("qp_failure", time=float(data.time), status=tick.qp.status, mode=tick.mode)
             failure = episode.fallen()

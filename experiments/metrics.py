@@ -2,7 +2,9 @@
 
 The log is a mapping of arrays sampled every control tick (see :mod:`experiments.walklog`):
 
-* ``t`` (n,); ``com_plan``, ``com_sim`` (n, 3), m;
+* ``t`` (n,); ``com_plan``, ``com_sim`` (n, 3), m; ``com_reference`` (n, 3), m, the CoM reference
+  the controller tracked (the plan's, laterally translated where the replanning of
+  :mod:`controllers.step_adjust` moved footholds; logs without it are read as ``com_plan``);
 * per side ``s`` in ``left``/``right``: ``{s}_loaded`` (n,) bool (MuJoCo normal force above the
   load threshold), ``{s}_planned_contact`` (n,) bool, ``{s}_cop`` (n, 3) (NaN when unloaded),
   ``{s}_slip_speed`` (n,) m/s (the fastest loaded contact's tangential speed, 0 unless the foot is
@@ -52,6 +54,7 @@ METRIC_KEYS = (
     "com_error_rms",
     "com_error_max",
     "landing_error_max",
+    "foothold_shift_max",
     "slip_events",
     "slip_max_speed",
     "slip_max_distance",
@@ -89,6 +92,7 @@ class Metrics:
     com_error_rms: float | None
     com_error_max: float | None
     landing_error_max: float | None
+    foothold_shift_max: float | None
     slip_events: int | None
     slip_max_speed: float | None
     slip_max_distance: float | None
@@ -132,7 +136,9 @@ class Metrics:
 
 @dataclass(frozen=True)
 class Touchdown:
-    """A foot landing: the foothold planned and where the sole site was when it loaded."""
+    """A foot landing: the foothold planned, where the controller sent the foot (``None``: the
+    planned one) and where the sole site was when it loaded.
+    """
 
     foothold: int  # index into plan.footholds
     side: Side
@@ -140,11 +146,22 @@ class Touchdown:
     time: float
     planned_position: tuple[float, float, float]
     position: tuple[float, float, float]
+    target_position: tuple[float, float, float] | None = None
+
+    @property
+    def target(self) -> tuple[float, float, float]:
+        """Where the controller sent the foot: the replanned foothold, else the planned one, m."""
+        return self.planned_position if self.target_position is None else self.target_position
 
     @property
     def error(self) -> float:
-        """Horizontal distance between the planned and the realised foothold, m."""
-        return math.hypot(self.position[0] - self.planned_position[0], self.position[1] - self.planned_position[1])
+        """Horizontal distance between the foothold aimed at (:attr:`target`) and the realised one, m."""
+        return math.hypot(self.position[0] - self.target[0], self.position[1] - self.target[1])
+
+    @property
+    def shift(self) -> float:
+        """Horizontal distance the replanning moved the foothold from the planned one, m."""
+        return math.hypot(self.target[0] - self.planned_position[0], self.target[1] - self.planned_position[1])
 
 
 @dataclass(frozen=True)
@@ -195,7 +212,8 @@ def compute_metrics(
     t = np.asarray(log["t"], float)
     n = t.size
     sim_time = float(t[-1] - t[0]) if n > 1 else 0.0
-    err = np.linalg.norm(np.asarray(log["com_sim"]) - np.asarray(log["com_plan"]), axis=1) if n else np.zeros(0)
+    com_ref = np.asarray(log["com_reference"] if "com_reference" in log else log["com_plan"])
+    err = np.linalg.norm(np.asarray(log["com_sim"]) - com_ref, axis=1) if n else np.zeros(0)
     sides = (Side.LEFT, Side.RIGHT)
     slip_speed = {s: np.asarray(log[f"{s.value}_slip_speed"], float) for s in sides}
     loaded = {s: np.asarray(log[f"{s.value}_loaded"], bool) for s in sides}
@@ -208,20 +226,24 @@ def compute_metrics(
     qp_ok = np.asarray(log["qp_ok"], bool)
     solve = np.asarray(log["qp_solve_time"], float)
 
+    by_hold = {td.foothold: td for td in touchdowns}
+    index_of = {id(h): i for i, h in enumerate(plan.footholds)}
+
     def cop_excursion(hold: Foothold) -> float:
-        """Largest horizontal CoP distance from the planned point foothold in its single support."""
+        """Largest horizontal CoP distance from the point foothold aimed at in its single support."""
+        td = by_hold.get(index_of[id(hold)])
+        centre = np.array((td.target if td else hold.position)[:2])
         lo = hold.land_time
         hi = hold.lift_time if hold.lift_time is not None else math.inf
         other = np.asarray(log[f"{hold.foot.other.value}_planned_contact"], bool)
         sel = (t >= lo) & (t <= hi) & ~other & loaded[hold.foot]
         if not np.any(sel):
             return 0.0
-        d = np.linalg.norm(np.asarray(log[f"{hold.foot.value}_cop"])[sel, :2] - np.array(hold.position[:2]), axis=1)
+        d = np.linalg.norm(np.asarray(log[f"{hold.foot.value}_cop"])[sel, :2] - centre, axis=1)
         return float(np.nanmax(d)) if np.isfinite(d).any() else 0.0
 
     cop_offset = max((cop_excursion(h) for h in plan.footholds), default=0.0)
     per_step = []
-    by_hold = {td.foothold: td for td in touchdowns}
     by_apex = {a.step: a for a in apexes}
     for k, step in enumerate(plan.steps):
         hold_index = k + 1  # plan.footholds[0] is the start stance foothold
@@ -243,6 +265,7 @@ def compute_metrics(
                 "planned_touchdown_time": hold.land_time if k > 0 else None,
                 "touchdown_time": td.time if td else None,
                 "landing_error": td.error if td else None,
+                "foothold_shift": td.shift if td else None,
                 "cop_excursion": cop_excursion(hold),
                 "peak_friction_use": _nan_stat(np.max, use),  # |F_t| / (mu F_n) of the foot's total force
             }
@@ -264,6 +287,7 @@ def compute_metrics(
         "com_error_rms": float(np.sqrt(np.mean(err**2))) if n else None,
         "com_error_max": float(np.max(err)) if n else None,
         "landing_error_max": max((td.error for td in touchdowns), default=None),
+        "foothold_shift_max": max((td.shift for td in touchdowns), default=None),
         "slip_events": sum(count_events(slipping[s]) for s in sides),
         "slip_max_speed": max(
             (float(np.max(slip_speed[s][sliding[s]])) for s in sides if sliding[s].any()), default=0.0

@@ -5,12 +5,14 @@
 * ``phase.png``: sagittal (x, xdot) and lateral (y, ydot) phase portraits, plan and physics
   overlaid (the paper's Figs. 3-4 with MuJoCo on top);
 * ``contact.png``: friction-cone margins (MuJoCo's contacts and the QP's forces) and stance-foot
-  slip speed over time.
+  slip speed over time;
+* ``footholds.png`` (only when the controller replanned a foothold): each foothold planned, where
+  the replanning sent the foot and where it landed, seen from above, and the lateral shift per step.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -19,6 +21,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from experiments.metrics import Touchdown
+from experiments.walklog import REPORTED_SHIFT
 from planner.plan import Plan
 from planner.plots import save_figure
 from planner.side import Side
@@ -31,8 +35,13 @@ def _shade(ax: plt.Axes, plan: Plan) -> None:
         ax.axvspan(w.start, w.end, color="tab:green", alpha=0.12, lw=0)
 
 
-def plot_walk(plan: Plan, log: Mapping[str, np.ndarray], out_dir: str | Path) -> list[Path]:
-    """Write the walk's figures into ``out_dir``; returns their paths."""
+def plot_walk(
+    plan: Plan, log: Mapping[str, np.ndarray], out_dir: str | Path, touchdowns: Sequence[Touchdown] = ()
+) -> list[Path]:
+    """Write the walk's figures into ``out_dir``; returns their paths.
+
+    ``touchdowns`` (the run's landings) add ``footholds.png`` when any was replanned.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t = log["t"]
@@ -97,4 +106,31 @@ def plot_walk(plan: Plan, log: Mapping[str, np.ndarray], out_dir: str | Path) ->
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     paths.append(save_figure(fig, out / "contact.png"))
+    if any(td.target_position is not None for td in touchdowns):
+        paths.append(_plot_footholds(plan, log, touchdowns, out / "footholds.png"))
     return paths
+
+
+def _plot_footholds(plan: Plan, log: Mapping[str, np.ndarray], touchdowns: Sequence[Touchdown], path: Path) -> Path:
+    """Footholds planned (squares), replanned (crosses, an arrow from the plan) and landed (dots)."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(10, 7))
+    for f in plan.footholds:
+        ax1.plot(f.position[0], f.position[1], "s", mfc="none", color=_COLOR[f.foot], ms=9)
+    for td in touchdowns:
+        c = _COLOR[td.side]
+        (px, py, _), (tx, ty, _), (lx, ly, _) = td.planned_position, td.target, td.position
+        if td.shift >= REPORTED_SHIFT:
+            ax1.annotate("", (tx, ty), (px, py), arrowprops={"arrowstyle": "->", "color": c, "lw": 0.8})
+            ax1.plot(tx, ty, "x", color=c, ms=8)
+        ax1.plot(lx, ly, ".", color=c, ms=6)
+    ax1.plot(log["com_sim"][:, 0], log["com_sim"][:, 1], color="tab:orange", lw=1, label="CoM (MuJoCo)")
+    ax1.plot(log["com_plan"][:, 0], log["com_plan"][:, 1], "k--", lw=0.8, label="CoM (plan)")
+    ax1.set(xlabel="x (m)", ylabel="y (m)", title="footholds: planned (squares), replanned (crosses), landed (dots)")
+    ax1.set_aspect("equal", adjustable="datalim")
+    steps = [td.foothold for td in touchdowns]
+    ax2.bar(steps, [(td.target[1] - td.planned_position[1]) * 1e3 for td in touchdowns], color="tab:gray")
+    ax2.set(xlabel="foothold", ylabel="lateral shift by replanning (mm)")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3)
+    ax1.legend(fontsize=7)
+    return save_figure(fig, path)

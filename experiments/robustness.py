@@ -10,7 +10,11 @@ Each family (:data:`FAMILIES`) is one ``experiments.sweep`` grid per preset, in
 is in the same grid):
 
 * ``push_sagittal`` / ``push_lateral``: dv = +-0.15, +-0.3 m/s forward / sideways, at 4 phases
-  (1/8, 3/8, 5/8, 7/8) of the single support of step ``DEFAULT_PUSH_STEP``;
+  (1/8, 3/8, 5/8, 7/8) of the single support of step ``DEFAULT_PUSH_STEP``; the lateral pushes
+  twice, with the plan played by the clock (``controller.lateral_replan`` 0, today's controller)
+  and with the lateral footholds replanned from the measured state (1, ``controllers.step_adjust``),
+  in one grid, published as one row per controller (the family's ``compare`` axis) so that the two
+  stand side by side;
 * ``friction``: mu = 0.3, 0.4, 0.5, 0.7 (and the presets' 1.0 as the baseline);
 * ``friction_soft``: the same with the whole-body QP's soft friction pyramid
   (``controller.friction_hard`` 0.85, ``controller.friction_slack_weight`` 0.1; opt-in, the
@@ -42,6 +46,7 @@ from experiments.errors import ExperimentError
 from experiments.executors import EXECUTORS
 from experiments.exits import exit_for
 from experiments.sweep import run_sweep, write_summary
+from experiments.sweep_summary import summarise, value_key
 from experiments.trials import DEFAULT_PUSH_STEP, Axis, build_grid, nominal_value, parse_axis
 from models.errors import RobotError
 from models.robot import DEFAULT_ROBOT
@@ -59,17 +64,28 @@ END = "<!-- robustness:end -->"
 
 @dataclass(frozen=True)
 class Family:
-    """One kind of disturbance: one or more grids (each a list of axes) and its seeds."""
+    """One kind of disturbance: one or more grids (each a list of axes) and its seeds.
+
+    ``compare`` names one of the grid's axes (a controller setting) whose values are published as
+    separate rows, each against the grid's one baseline (every axis nominal): before and after,
+    measured in the same sweep.
+    """
 
     name: str
     grids: tuple[tuple[str, ...], ...]
     seeds: int = 1
     what: str = ""
+    compare: str | None = None
 
 
 FAMILIES = (
     Family("push_sagittal", (("push_dvx=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}"),), what="pushes forward/back"),
-    Family("push_lateral", (("push_dvy=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}"),), what="pushes sideways"),
+    Family(
+        "push_lateral",
+        (("push_dvy=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}", "controller.lateral_replan=0,1"),),
+        what="pushes sideways",
+        compare="controller.lateral_replan",
+    ),
     Family("friction", (("friction=0.3,0.4,0.5,0.7",),), what="terrain friction"),
     Family(
         "friction_soft",
@@ -115,9 +131,30 @@ def run_all(
                 if stopped:
                     return results, True
                 command = _command(preset, axes, family.seeds, overrides, where)
-                summary = write_summary(records, axes, {a.name: nominal_value(a, base) for a in axes}, where, command)
-                results[preset][where.name] = {"family": family, "axes": axes, "summary": summary, "dir": where}
+                nominal = {a.name: nominal_value(a, base) for a in axes}
+                summary = write_summary(records, axes, nominal, where, command)
+                entry = {"family": family, "axes": axes, "summary": summary, "dir": where}
+                if family.compare is None:
+                    results[preset][where.name] = entry
+                else:
+                    results[preset].update(_compared(where.name, entry, records, nominal))
     return results, False
+
+
+def _compared(
+    name: str, entry: Mapping[str, Any], records: Sequence[Mapping[str, Any]], nominal: Mapping[str, Any]
+) -> dict[str, dict[str, Any]]:
+    """One entry per value of the family's ``compare`` axis: its trials and the grid's baseline."""
+    family, axes = entry["family"], entry["axes"]
+    axis = next(a for a in axes if a.name == family.compare)
+    rest = [a for a in axes if a is not axis]
+    out = {}
+    for value in axis.values:
+        subset = [r for r in records if r.get("baseline") or value_key(r["axes"].get(axis.name)) == value_key(value)]
+        summary = summarise(subset, [a.name for a in rest], nominal)
+        label = f"{name} [{axis.name.removeprefix('controller.')} {value}]"
+        out[label] = {**entry, "axes": rest, "summary": summary, "compare": (axis.name, value), "grid": name}
+    return out
 
 
 def _command(preset: str, axes: Sequence[Axis], seeds: int, overrides: Mapping[str, str], out: Path) -> str:
@@ -166,6 +203,8 @@ def table(results: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> list[str]:
         for e in grids.values():
             s, fam = e["summary"], e["family"]
             values = "; ".join(f"{a.name} {','.join(str(v) for v in a.values)}" for a in e["axes"])
+            if "compare" in e:
+                values += f"; {e['compare'][0]} {e['compare'][1]}"
             m = s["perturbed"]["margins"]
             fails = ", ".join(f"{k} {n}" for k, n in sorted(s["failures"].items())) or "none"
             worst_mu = m["friction_margin_p05"]["worst"]
@@ -184,7 +223,7 @@ def publish(results: Mapping[str, Mapping[str, Mapping[str, Any]]], doc: Path) -
     where = {}
     for preset, grids in results.items():
         for name, e in grids.items():
-            dest = doc.parent / "robustness" / preset / name
+            dest = doc.parent / "robustness" / preset / e.get("grid", name)
             dest.mkdir(parents=True, exist_ok=True)
             for f in [e["dir"] / "sweep.md", e["dir"] / "summary.json", *sorted(e["dir"].glob("heat_*.png"))]:
                 if f.is_file():
@@ -207,8 +246,10 @@ def document(
         f"Generated by `{command}`; do not edit by hand. Each row is one `python -m experiments.sweep` grid, "
         "its baseline (no perturbation, the same seeds) in the same grid. A trial survives when the robot does "
         "not fall, nothing fails (controller, IK, simulation) and every planned step is completed. Margins are "
-        "over the surviving trials. The controller plays the plan by the clock and never replans: these are "
-        "today's limits, the baseline for closing the loop.",
+        "over the surviving trials. The controller plays the plan by the clock and never replans (today's "
+        "default, the baseline for closing the loop), except in the rows marked `controller.lateral_replan 1`: "
+        "there the lateral footholds are replanned from the measured CoM state (`controllers.step_adjust`, "
+        "opt-in), in the same grid as the `0` row beside it.",
         "",
         f"Pushes fall at a fraction of the single support of step {DEFAULT_PUSH_STEP} (0 = forward, 90 = the "
         f"robot's left), each an impulse over {PUSH_DURATION * 1e3:.0f} ms distributed by link mass; sensor noise "
@@ -222,8 +263,13 @@ def document(
         "",
     ]
     for preset, grids in results.items():
+        listed = set()
         for name, e in grids.items():
             dest = (published or {}).get((preset, name))
+            name = e.get("grid", name)  # noqa: PLW2901 (a compared grid is listed once)
+            if name in listed:
+                continue
+            listed.add(name)
             if dest is not None and doc is not None:
                 rel = os.path.relpath(dest / "sweep.md", doc.parent)
                 lines.append(f"- {preset} / {name}: [{rel}]({rel}) (trials in `{e['dir']}`)")

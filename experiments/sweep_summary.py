@@ -25,7 +25,11 @@ MARGINS = ("friction_margin_p05", "com_error_rms", "landing_error_max", "slip_ev
 WORST = {"friction_margin_p05": min, "com_error_rms": max, "landing_error_max": max, "slip_events": max}
 
 
-def _key(v: Any) -> str:
+def value_key(v: Any) -> str:
+    """One spelling per value: an axis given as 0 and its nominal 0.0 are one group."""
+    if isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v):
+        f = float(v)
+        return str(int(f)) if f.is_integer() else repr(f)
     return str(v)
 
 
@@ -118,11 +122,13 @@ def summarise(records: Sequence[Mapping[str, Any]], axes: Sequence[str], nominal
     for axis in axes:
         groups: dict[str, list[Mapping[str, Any]]] = defaultdict(list)
         for r in records:
-            groups[_key(r["axes"].get(axis))].append(r)
-        values = _sort_values(list({r["axes"].get(axis) for r in records if r["axes"].get(axis) is not None}))
+            groups[value_key(r["axes"].get(axis))].append(r)
+        given = [r["axes"].get(axis) for r in records if r["axes"].get(axis) is not None]
+        distinct = {value_key(v): v for v in given}
+        values = _sort_values(list(distinct.values()))
         per_axis[axis] = {
-            "values": [_key(v) for v in values],
-            "rate": {_key(v): _rate(groups[_key(v)]) for v in values},
+            "values": [value_key(v) for v in values],
+            "rate": {value_key(v): _rate(groups[value_key(v)]) for v in values},
             # where a push falls is not its size: no extremes for the push's step and phase
             "extremes": {} if axis in POSITION_AXES else _extremes(records, axis, nominal.get(axis)),
         }
@@ -131,7 +137,7 @@ def summarise(records: Sequence[Mapping[str, Any]], axes: Sequence[str], nominal
         for b in axes[i + 1 :]:
             cells: dict[tuple[str, str], list[Mapping[str, Any]]] = defaultdict(list)
             for r in records:
-                cells[(_key(r["axes"].get(a)), _key(r["axes"].get(b)))].append(r)
+                cells[(value_key(r["axes"].get(a)), value_key(r["axes"].get(b)))].append(r)
             pairs[f"{a} x {b}"] = {
                 "axes": [a, b],
                 "rows": per_axis[a]["values"],
@@ -152,7 +158,7 @@ def summarise(records: Sequence[Mapping[str, Any]], axes: Sequence[str], nominal
         "pairs": pairs,
         "push_directions": _push_directions(records) if {"push_dvx", "push_dvy"} & set(axes) else {},
         "failures": dict(failures),
-        "nominal": {k: _key(v) for k, v in nominal.items()},
+        "nominal": {k: value_key(v) for k, v in nominal.items()},
     }
 
 

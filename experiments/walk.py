@@ -35,6 +35,7 @@ already holds a run, 70 internal error (traceback in ``traceback.txt``), 130 int
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -46,9 +47,10 @@ from typing import Any
 import mujoco
 
 import planner
+from controllers.wbc import MAX_REPLAN_GAIN, WBCConfig
 from experiments.config import TAIL, EpisodeConfig, Resolved, WalkConfig
 from experiments.episode import EpisodeResult, Observer, Prepared, mujoco_options, prepare, run_prepared
-from experiments.errors import ExperimentError
+from experiments.errors import ConfigError, ExperimentError
 from experiments.exits import exit_for
 from experiments.failure import Failure, FailureKind
 from experiments.manifest import build_manifest, sha256_bytes
@@ -182,7 +184,7 @@ def _finish(run: RunDir, resolved: Resolved, result: EpisodeResult, status: RunS
         try:
             from experiments.plots import plot_walk  # noqa: PLC0415 (matplotlib only when needed)
 
-            plot_walk(plan, arrays, run.file("plots"))
+            plot_walk(plan, arrays, run.file("plots"), result.events.touchdowns)
         except (ValueError, RuntimeError) as exc:
             run.event("plot_error", error=str(exc))
     metrics = result.metrics.to_dict()
@@ -284,6 +286,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace a run already in --out (its files are removed)")
     p.add_argument("--video", action="store_true", help="render walk.mp4 (offscreen)")
     add_perturbation_arguments(p)
+    p.add_argument(
+        "--lateral-replan",
+        type=float,
+        default=0.0,
+        metavar="GAIN",
+        help="replan lateral footholds from the measured CoM state (controllers.step_adjust): 0 off, 1 the full "
+        f"Eq. 18 correction, at most {MAX_REPLAN_GAIN:g}",
+    )
     p.add_argument("--tail", type=float, default=TAIL, help="s simulated after the plan ends")
     p.add_argument("--no-progress", action="store_true")
     return p
@@ -362,6 +372,21 @@ def summary(metrics: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def controller_from_args(args: argparse.Namespace) -> WBCConfig:
+    """The whole-body controller's settings of parsed arguments (the defaults but ``--lateral-replan``).
+
+    Raises:
+        experiments.errors.ConfigError: ``--lateral-replan`` out of range.
+    """
+    gain = args.lateral_replan
+    if not (math.isfinite(gain) and 0.0 <= gain <= MAX_REPLAN_GAIN):
+        raise ConfigError(
+            f"--lateral-replan: expected a gain in [0, {MAX_REPLAN_GAIN:g}], got {gain!r}; hint: 1 is the full "
+            "Eq. 18 correction, 0 plays the plan's footholds"
+        )
+    return WBCConfig(lateral_replan=gain)
+
+
 def config_from_args(args: argparse.Namespace) -> WalkConfig:
     """The :class:`WalkConfig` of parsed arguments.
 
@@ -377,6 +402,7 @@ def config_from_args(args: argparse.Namespace) -> WalkConfig:
         robot=args.robot,
         tail=args.tail,
         perturbations=perturbations_from_args(args),
+        controller=controller_from_args(args),
     )
     return WalkConfig(
         out=Path(args.out), episode=episode, video=args.video, progress=not args.no_progress, force=args.force

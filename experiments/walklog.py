@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import shutil
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -22,6 +23,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.step_adjust import Replan
 from controllers.wbc import TickResult
 from experiments.metrics import ApexCrossing, Touchdown
 from experiments.records import write_npz
@@ -37,6 +39,7 @@ MAX_CONTACTS = 32  # columns of the per-contact margin log (the feet make 8-16 o
 MODES = {"ok": 0, "hold": 1, "safe": 2}
 _SIDES = tuple(Side)  # the index order of sim.measure.Contacts.side
 LOADED_CONTACT_FORCE = LOAD_THRESHOLD  # N: a contact is loaded under the same 15 N as a foot
+REPORTED_SHIFT = 1e-3  # m: a replanned foothold moved at least this is named in the touchdown's event text
 LIFT_HEIGHT = 0.005  # m the sole must rise above where it stood before a reload counts as a touchdown
 SHARE_FOR_NET_USE = 0.2  # a foot's total-force friction use is logged when it carries this share
 # of the normal load (a barely loaded foot at touchdown or lift-off has an ill-defined ratio)
@@ -44,10 +47,11 @@ SHARE_FOR_NET_USE = 0.2  # a foot's total-force friction use is logged when it c
 
 @dataclass
 class WalkEvents:
-    """Events seen in the simulation (not the controller's own view)."""
+    """Events seen in the simulation, and the controller's replans of footholds."""
 
     touchdowns: list[Touchdown] = field(default_factory=list)
     apexes: list[ApexCrossing] = field(default_factory=list)
+    replans: list[Replan] = field(default_factory=list)
 
 
 class TickLog:
@@ -68,6 +72,7 @@ class TickLog:
         self.arrays: dict[str, np.ndarray] = {
             "t": f(),
             "com_plan": f(3),
+            "com_reference": f(3),
             "com_sim": f(3),
             "com_velocity_plan": f(3),
             "com_velocity_sim": f(3),
@@ -113,6 +118,7 @@ class TickLog:
         j = min(round(tick.time / tr.dt), len(tr.t) - 1)
         a["t"][i] = tick.time
         a["com_plan"][i] = tr.com[j]
+        a["com_reference"][i] = tick.com_reference if np.isfinite(tick.com_reference).all() else tr.com[j]
         a["com_velocity_plan"][i] = tr.com_velocity[j]
         a["com_sim"][i] = m.com
         a["com_velocity_sim"][i] = m.com_velocity
@@ -229,11 +235,13 @@ class EventDetector:
         m: Measurement,
         sole_pos: dict[Side, FloatArray],
         sole_bottom: dict[Side, float] | None = None,
+        targets: Mapping[Side, tuple[float, float, float]] | None = None,
     ) -> list[str]:
         """Process one sample; returns short descriptions of new events (for the event log).
 
         ``sole_pos``: per side the sole site's position; ``sole_bottom``: per side the height of
-        the sole's lowest corner point (default: the site's height, right for a flat sole).
+        the sole's lowest corner point (default: the site's height, right for a flat sole);
+        ``targets``: per side where the controller sends that foot's foothold (default: the plan's).
         """
         bottom = sole_bottom if sole_bottom is not None else {s: float(sole_pos[s][2]) for s in Side}
         out = []
@@ -249,7 +257,16 @@ class EventDetector:
             if foot.loaded and self._airborne[s] and k + 1 < len(holds):
                 hold_index = holds[k + 1]
                 hold = plan.footholds[hold_index]
-                td = Touchdown(hold_index, s, hold.land_time, t, hold.position, tuple(float(v) for v in sole_pos[s]))  # type: ignore[arg-type]
+                target = None if targets is None else tuple(float(v) for v in targets[s])
+                td = Touchdown(
+                    hold_index,
+                    s,
+                    hold.land_time,
+                    t,
+                    hold.position,
+                    tuple(float(v) for v in sole_pos[s]),  # type: ignore[arg-type]
+                    target,  # type: ignore[arg-type]
+                )
                 self.events.touchdowns.append(td)
                 self._next_hold[s] = k + 1
                 self._airborne[s] = False
@@ -257,6 +274,7 @@ class EventDetector:
                 out.append(
                     f"touchdown {s.value} foothold {hold_index} at {t:.3f} s "
                     f"(planned {hold.land_time:.3f}), error {td.error * 1e3:.1f} mm"
+                    + (f", foothold moved {td.shift * 1e3:.1f} mm by replanning" if td.shift >= REPORTED_SHIFT else "")
                 )
         while self._apex < len(plan.steps) and m.com[0] >= plan.steps[self._apex].cop[0]:
             step = plan.steps[self._apex]

@@ -162,3 +162,37 @@ def test_the_robustness_section_is_generated_from_its_sweeps(tmp_path: Path) -> 
     assert "python -m experiments.robustness" in doc.read_text()
     assert len(read_records(tmp_path / "runs" / "flat" / "delay" / TRIALS_FILE)) == 4
     assert robustness.main([*args, "--only", "gravity"]) == 2
+
+
+def test_a_compared_family_is_published_one_row_per_controller_against_one_baseline() -> None:
+    """push_lateral's controller.lateral_replan axis splits its grid into a 0 row and a 1 row, each
+    with the grid's single baseline; a broken split (both rows from every trial) would show 3/4.
+    """
+    from experiments import robustness
+    from experiments.trials import parse_axis
+
+    family = next(f for f in robustness.FAMILIES if f.name == "push_lateral")
+    axes = [parse_axis("push_dvy=-0.3,0.3"), parse_axis("controller.lateral_replan=0,1")]
+
+    def rec(dvy: float, gain: float, survived: bool, baseline: bool = False) -> dict[str, object]:
+        return {
+            "axes": {"push_dvy": dvy, "controller.lateral_replan": gain},
+            "baseline": baseline,
+            "survived": survived,
+            "failure": None if survived else {"kind": "fell"},
+            "metrics": {"com_error_rms": 0.01 if gain else 0.02},
+        }
+
+    records = [rec(0.0, 0.0, True, baseline=True), rec(-0.3, 0, False), rec(0.3, 0, False)]
+    records += [rec(-0.3, 1, True), rec(0.3, 1, True)]
+    nominal = {"push_dvy": 0.0, "controller.lateral_replan": 0.0}
+    entry = {"family": family, "axes": axes, "summary": {}, "dir": Path("g")}
+    split = robustness._compared("push_lateral", entry, records, nominal)
+    assert list(split) == ["push_lateral [lateral_replan 0]", "push_lateral [lateral_replan 1]"]
+    before, after = (split[k]["summary"] for k in split)
+    assert (before["perturbed"]["survived"], before["perturbed"]["trials"]) == (0, 2)
+    assert (after["perturbed"]["survived"], after["perturbed"]["trials"]) == (2, 2)
+    assert before["baseline"]["trials"] == after["baseline"]["trials"] == 1
+    rows = robustness.table({"flat": split})
+    assert "controller.lateral_replan 0 | 0/2 | 1/1 |" in rows[2]
+    assert "controller.lateral_replan 1 | 2/2 | 1/1 |" in rows[3]
