@@ -188,7 +188,8 @@ class WBCConfig:
         stance_damping: k_v of the stance rows J a + J_dot v = -k_v v (6-D sole velocity), in [1/s].
         unload_time: wrench-weight ramp before a planned lift-off, in [s].
         late_descent_speed: a late swing foot's target moves down along the foothold normal at
-            this speed after its planned landing time, in [m/s].
+            this speed after its planned landing time, in [m/s]; at the plan's
+            ``swing.touchdown_speed`` when that is higher (the foot keeps descending as it arrived).
         lateral_replan: gain of the lateral foothold replanning from the measured CoM state
             (:mod:`controllers.step_adjust`): 0 (the default) plays the plan's footholds, 1 solves
             Eq. 18's condition again from the measured state, in [0, 2].
@@ -385,7 +386,8 @@ class WholeBodyController:
     - swing soles (6 each, weight 0 in stance): T = J_s, b = [p̈* + K_p e_p + K_d ė_p;
       alpha* + K_p log(R* Rᵀ) + K_d (ω* - ω)] - J̇_s q̇ (``mj_jacDot``); position reference from the
       plan, orientation from the IK (:mod:`controllers.references`); for a late foot, the
-      foothold pose moving down its normal at ``late_descent_speed``;
+      foothold pose moving down its normal at ``late_descent_speed`` (or the plan's touchdown
+      speed, the higher);
     - posture (12): T = [0 I], b = q̈_ik + K_p(q_ik - q) + K_d(q̇_ik - q̇);
     - contact regularisation per stance foot: ``normal_force`` Σ_i (f_n,i - f̄)² with
       f̄ = m (g + c̈*_z) / (4 n_stance) (an unbiased pull towards an equal split),
@@ -453,6 +455,8 @@ class WholeBodyController:
         self.policy = FailurePolicy(self.config.policy, self.robot.actuators.tau_min, self.robot.actuators.tau_max)
         self.sensor = ContactSensor(model, self.robot)
         self._foothold_rot = {id(f): matrix_from_quat(np.array(f.quat)) for f in plan.footholds}
+        self.late_descent_speed = max(self.config.late_descent_speed, plan.spec.swing.touchdown_speed)
+        """A late swing foot's descent speed: the configured one or the plan's touchdown speed, m/s."""
         self._prepare_problem()
         self.qp = solver if solver is not None else SparseQP(self.p_mask, self.a_mask, self.config.qp)
         if (self.qp.n, self.qp.m) != (self.n, self.m):
@@ -915,7 +919,7 @@ class WholeBodyController:
         if phase.late:
             hold = phase.foothold
             r_ref = self._foothold_rot[id(hold)]
-            speed = self.config.late_descent_speed
+            speed = self.late_descent_speed
             normal = r_ref[:, 2]
             target = hold.position if self.adjuster is None else self.adjuster.target(hold)
             p_ref = np.asarray(target) - normal * (speed * (t - hold.land_time))

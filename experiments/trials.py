@@ -117,7 +117,8 @@ def parse_axis(text: str) -> Axis:
 def nominal_value(axis: Axis, base: EpisodeConfig) -> Any:
     """The axis's value in the unperturbed episode (for a ``--set`` key the base does not set:
     the preset's parameter of that name, fitted to the robot, e.g. ``apex_velocity``, else the
-    resolved spec's top-level field, e.g. ``friction``; ``None`` when there is neither).
+    resolved spec's field, e.g. ``friction`` or ``swing.touchdown_speed``; ``None`` when there is
+    neither).
     """
     if axis.name in ("push_dvx", "push_dvy"):
         return 0.0
@@ -134,7 +135,9 @@ def nominal_value(axis: Axis, base: EpisodeConfig) -> Any:
     resolved = resolve(base)
     if base.preset is not None and axis.name in {f.name for f in fields(PresetParams)}:
         return getattr(fit(PRESETS[base.preset].defaults, resolved.body), axis.name)  # the preset's own, fitted
-    value = resolved.config["spec"].get(axis.name)
+    value: Any = resolved.config["spec"]
+    for part in axis.name.split("."):  # a dotted spec path (swing.touchdown_speed) walks the tables
+        value = value.get(part) if isinstance(value, Mapping) else None
     return value if isinstance(value, int | float | str) and not isinstance(value, bool) else None
 
 

@@ -65,6 +65,7 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
     sole_length = 0.26             # m, the sole (plus a margin) whose clearance is checked
     sole_width = 0.12              # m
     lift_fraction = 0.15           # share of the swing spent lifting before moving horizontally
+    touchdown_speed = 0.0          # m/s downward at the planned landing (0: land at rest)
 
     [integrator]
     method = "exact"               # "exact" (closed form / spectral) or "paper" (Eqs. 15-17)
@@ -228,12 +229,15 @@ class SwingSpec:
             obstacles, m (the biped's 0.24 m sole plus a margin).
         sole_width: its width (along y), m.
         lift_fraction: share of the swing time at each end spent moving vertically only.
+        touchdown_speed: downward speed of the sole at the planned landing, m/s (0: it lands at
+            rest, as in the paper's Fig. 5; see :mod:`planner.swing`).
     """
 
     clearance: float = 0.05
     sole_length: float = 0.26
     sole_width: float = 0.12
     lift_fraction: float = 0.15
+    touchdown_speed: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -596,6 +600,7 @@ def spec_from_dict(raw: Mapping[str, Any], source: str = "") -> GaitSpec:
         sole_length=r.number(t, "sole_length", "swing", d_sw.sole_length, lo=0.0, hi=1.0, unit="m"),
         sole_width=r.number(t, "sole_width", "swing", d_sw.sole_width, lo=0.0, hi=1.0, unit="m"),
         lift_fraction=r.number(t, "lift_fraction", "swing", d_sw.lift_fraction, lo=0.0, hi=0.5, hi_open=True),
+        touchdown_speed=r.number(t, "touchdown_speed", "swing", d_sw.touchdown_speed, lo=0.0, hi=1.0, unit="m/s"),
     )
 
     t = r.table(raw, "integrator", "integrator")

@@ -1,5 +1,6 @@
 """Swing-foot trajectories (Sec. III-D, Fig. 5b-d): lift off and land at the planned times with
-zero velocity and acceleration, clearing the terrain between the footholds.
+zero velocity and acceleration (or, with ``touchdown_speed``, descending), clearing the terrain
+between the footholds.
 
 The swing lasts T from lift-off at t0. With tau = (t - t0) / T:
 
@@ -7,7 +8,14 @@ The swing lasts T from lift-off at t0. With tau = (t - t0) / T:
   r = (tau - a) / (1 - 2 a), so it moves vertically only during the first and last ``a`` =
   ``lift_fraction`` of the swing;
 * vertically it rises from the lift-off height to an apex height A over the first half with the
-  same profile, and descends to the landing height over the second half (C2 at the apex);
+  same profile, and descends to the landing height over the second half (C2 at the apex). With a
+  touchdown speed v > 0 (``swing.touchdown_speed``; the paper's Fig. 5 lands at rest, v = 0) the
+  descent is the quintic with z = A, z' = z'' = 0 at the apex and z = landing height, z' = -v,
+  z'' = 0 at the planned landing: with sigma = 2 tau - 1 and h = T / 2,
+  z = A - (A - z1) s(sigma) + v h sigma^3 (1 - sigma)(4 - 3 sigma), never below the min-jerk
+  descent, so a foot that meets ground higher than planned lands early by about height / v
+  instead of the time a foot arriving at rest needs, and one that meets none keeps descending
+  (the controller continues at v past the planned time);
 * its orientation turns from the lift-off foothold's tilt to the landing one's along the shortest
   rotation, with the horizontal profile.
 
@@ -18,7 +26,8 @@ plane of the board the foot left (while it rises, the first half) or of the boar
 (while it descends) -- a riser,
 a higher board in between, a bump. Terrain at or below that plane is no obstacle, so the foot can
 leave and reach its footholds; an obstacle under the sole at lift-off or touchdown (a
-foothold too close to a riser) is an error.
+foothold too close to a riser) is an error. A is chosen on the min-jerk descent; the
+touchdown-speed term only raises the descent, so it clears the same obstacles.
 """
 
 from __future__ import annotations
@@ -63,6 +72,7 @@ class Swing:
     t1: float
     apex_height: float
     lift_fraction: float
+    touchdown_speed: float = 0.0
 
     def _horizontal(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         dur = self.t1 - self.t0
@@ -79,7 +89,15 @@ class Swing:
         s, ds, dds = min_jerk(np.where(up, 2.0 * tau, 2.0 - 2.0 * tau))
         h = 0.5 * dur
         z = self.apex_height - rise * (1.0 - s)
-        return z, np.where(up, rise, -rise) * ds / h, rise * dds / h**2
+        dz = np.where(up, rise, -rise) * ds / h
+        ddz = rise * dds / h**2
+        v = self.touchdown_speed
+        if v > 0.0:  # the descent's touchdown-speed term (module docstring), zero at the apex
+            sig = np.where(up, 0.0, 2.0 * tau - 1.0)
+            z = z + v * h * sig**3 * (1.0 - sig) * (4.0 - 3.0 * sig)
+            dz = dz + v * sig**2 * (12.0 - 28.0 * sig + 15.0 * sig**2)
+            ddz = ddz + (v / h) * sig * (24.0 - 84.0 * sig + 60.0 * sig**2)
+        return z, dz, ddz
 
     def evaluate(self, t: FloatArray) -> dict[str, FloatArray]:
         """Position, velocity, acceleration (n, 3), orientation (n, 4), angular velocity (n, 3)."""
@@ -171,4 +189,6 @@ def plan_swing(
     ok = np.isfinite(obstacle) & (frac > 0.0)
     if np.any(ok):
         apex = max(apex, float(np.max(z_from[ok] + (need[ok] - z_from[ok]) / frac[ok])))
-    return Swing(tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1, apex, settings.lift_fraction)
+    return Swing(
+        tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1, apex, settings.lift_fraction, settings.touchdown_speed
+    )

@@ -65,6 +65,10 @@ def test_the_grid_is_the_product_times_the_seeds_with_the_baseline_added() -> No
     # a preset parameter's nominal value is the preset's own (fitted to the robot)
     (base_trial, _) = build_grid(BASE, [parse_axis("apex_velocity=0.5")], seeds=1)
     assert base_trial.baseline and base_trial.values == {"apex_velocity": 0.45}
+    # a dotted spec path's nominal value is the resolved spec's: its "0" is the baseline
+    at_rest, soft = build_grid(BASE, [parse_axis("swing.touchdown_speed=0,0.25")], seeds=1)
+    assert at_rest.baseline and not soft.baseline
+    assert soft.config.overrides["swing.touchdown_speed"] == "0.25"
 
 
 def test_a_bad_set_axis_is_refused_when_the_grid_is_built() -> None:

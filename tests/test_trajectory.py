@@ -3,6 +3,7 @@ contacts and swing feet."""
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 
@@ -146,6 +147,46 @@ def test_swing_feet_lift_and_land_at_rest_and_clear_the_terrain(inclined: planne
                 h = inclined.terrain.height(qx, qy)
                 obstacle = h > board.plane_height(qx, qy) + 1e-4
                 assert np.all(p[k, 2] >= h[obstacle] + spec.swing.clearance - 2e-3), (side, k)
+
+
+def test_a_touchdown_speed_lands_descending_and_keeps_the_clearance():
+    """swing.touchdown_speed: the descent quintic ends at the foothold with z' = -v, z'' = 0, is
+    C2 at the apex, never dips below the min-jerk descent, and leaves the rise untouched."""
+    from planner.swing import Swing
+
+    kw = dict(p0=(0.0, 0.1, 0.0), p1=(0.4, 0.1, 0.03), q0=(1.0, 0.0, 0.0, 0.0), q1=(1.0, 0.0, 0.0, 0.0))
+    rest = Swing(**kw, t0=1.0, t1=1.4, apex_height=0.09, lift_fraction=0.0)
+    v = 0.25
+    soft = Swing(**kw, t0=1.0, t1=1.4, apex_height=0.09, lift_fraction=0.0, touchdown_speed=v)
+    t = np.linspace(1.0, 1.4, 4001)
+    a, b = rest.evaluate(t), soft.evaluate(t)
+    np.testing.assert_allclose(b["position"][-1], (0.4, 0.1, 0.03), atol=1e-12)
+    assert b["velocity"][-1, 2] == pytest.approx(-v, abs=1e-12)
+    assert b["acceleration"][-1, 2] == pytest.approx(0.0, abs=1e-9)
+    np.testing.assert_allclose(b["velocity"][-1, :2], 0.0, atol=1e-12)  # lands vertically
+    up = t <= 1.2
+    np.testing.assert_array_equal(b["position"][up], a["position"][up])
+    assert np.all(b["position"][:, 2] >= a["position"][:, 2] - 1e-15)
+    assert b["position"][:, 2].max() == pytest.approx(0.09, abs=1e-12)  # the apex stays the apex
+    dt = t[1] - t[0]  # velocity and acceleration are the position's derivatives
+    np.testing.assert_allclose(np.gradient(b["position"][:, 2], dt)[1:-1], b["velocity"][1:-1, 2], atol=2e-4)
+    smooth = np.abs(t - 1.2) > 1.5 * dt  # the jerk jumps at the apex (both profiles): skip its sample
+    smooth[[0, -1]] = False
+    np.testing.assert_allclose(np.gradient(b["velocity"][:, 2], dt)[smooth], b["acceleration"][smooth, 2], atol=1e-3)
+
+
+def test_touchdown_speed_reaches_the_plan_and_zero_leaves_it_unchanged():
+    base = planner.plan(lipm_spec(n=3))
+    assert base.spec.swing.touchdown_speed == 0.0
+    soft_spec = dataclasses.replace(base.spec, swing=dataclasses.replace(base.spec.swing, touchdown_speed=0.2))
+    soft = planner.plan(soft_spec)
+    for side in Side:
+        f, g = base.trajectory.feet[side], soft.trajectory.feet[side]
+        lands = np.flatnonzero(~g.contact[:-1] & g.contact[1:])  # last swing sample before a landing
+        assert len(lands) >= 1
+        np.testing.assert_allclose(g.velocity[lands, 2], -0.2, atol=0.01)
+        assert np.all(np.abs(f.velocity[lands, 2]) < 0.02)
+        np.testing.assert_array_equal(f.contact, g.contact)
 
 
 def test_stance_feet_lie_flat_on_their_tilted_boards(inclined: planner.Plan):

@@ -1,0 +1,48 @@
+"""Soft touchdown (``swing.touchdown_speed``): a swing that lands descending meets ground the
+planner does not know at about height / speed from its planned time, not the tens of ms a swing
+arriving at rest is early by; the controller keeps descending past the plan until contact.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import planner
+from controllers.ik import solve_plan
+from controllers.wbc import WBCConfig, WholeBodyController
+from experiments.config import EpisodeConfig
+from experiments.episode import EpisodeResult, run_episode
+from experiments.perturbations import Perturbations
+from planner.presets import build_preset
+from tests._controllers_common import flat_model
+
+NOISE = Perturbations(terrain_noise=0.005, terrain_correlation=0.05)  # unknown to the planner
+
+
+def _walk(speed: float) -> EpisodeResult:
+    overrides = {"n_steps": "6", "swing.touchdown_speed": str(speed)}
+    return run_episode(EpisodeConfig(preset="flat", overrides=overrides, perturbations=NOISE))
+
+
+def test_the_late_descent_continues_at_the_plans_touchdown_speed() -> None:
+    plan = planner.plan(build_preset("flat", overrides={"n_steps": "2", "swing.touchdown_speed": "0.3"}))
+    assert plan.spec.swing.touchdown_speed == pytest.approx(0.3)
+    model, ik = flat_model(), solve_plan(flat_model(), plan)
+    assert WholeBodyController(model, plan, ik, WBCConfig(late_descent_speed=0.1)).late_descent_speed == 0.3
+    assert WholeBodyController(model, plan, ik, WBCConfig(late_descent_speed=0.5)).late_descent_speed == 0.5
+
+
+@pytest.mark.slow
+def test_a_soft_touchdown_lands_nearer_its_planned_time_on_unknown_bumps() -> None:
+    at_rest, soft = _walk(0.0), _walk(0.25)
+    assert at_rest.survived and soft.survived, (at_rest.failure, soft.failure)
+    early = {
+        name: np.array([td.time - td.planned_time for td in r.events.touchdowns])
+        for name, r in (("rest", at_rest), ("soft", soft))
+    }
+    assert len(early["soft"]) == len(early["rest"]) >= 6
+    # 5 mm of noise: at rest the foot lands ~40 ms early; at 0.25 m/s about 5 mm / 0.25 m/s = 20 ms
+    assert np.median(np.abs(early["rest"])) > 0.03
+    assert np.median(np.abs(early["soft"])) < 0.6 * np.median(np.abs(early["rest"]))
+    assert soft.metrics.landing_error_max is not None and soft.metrics.landing_error_max < 0.01
