@@ -58,7 +58,7 @@ from controllers.phases import footholds_of
 from controllers.schedule import FootPhase
 from planner.plan import Foothold, Plan
 from planner.side import Side
-from planner.swing import min_jerk
+from planner.swing import horizontal_profile, min_jerk
 
 FloatArray = NDArray[np.float64]
 
@@ -288,15 +288,12 @@ class StepAdjuster:
         start[1] = self._landed.get(id(previous), 0.0)
         tgt = self.target(hold)
         end = np.array([0.0, tgt[1] - hold.position[1], tgt[2] - hold.position[2]])
-        lift = previous.lift_time
-        span = hold.land_time - lift
-        a = self.plan.spec.swing.lift_fraction
-        scale = (1.0 - 2.0 * a) * span
-        r = ((t - lift) / span - a) / (1.0 - 2.0 * a)
-        s, ds, dds = (float(v[0]) for v in min_jerk(np.array([r])))
+        profile = horizontal_profile(
+            np.array([t]), previous.lift_time, hold.land_time, self.plan.spec.swing.lift_fraction
+        )
+        s, ds, dds = (float(v[0]) for v in profile)
         d = end - start
-        inside = 0.0 < r < 1.0
-        return start + d * s, d * (ds / scale if inside else 0.0), d * (dds / scale**2 if inside else 0.0)
+        return start + d * s, d * ds, d * dds
 
     # ----------------------------------------------------------------- events
 

@@ -69,7 +69,7 @@ END = "<!-- robustness:end -->"
 class Family:
     """One kind of disturbance: one or more grids (each a list of axes) and its seeds.
 
-    ``compare`` names one of the grid's axes (a controller setting) whose values are published as
+    ``compare`` names one of the grid's axes (a controller or spec setting) whose values are published as
     separate rows, each against the grid's one baseline (every axis nominal): before and after,
     measured in the same sweep.
     """

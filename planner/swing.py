@@ -60,6 +60,19 @@ def min_jerk(r: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     )
 
 
+def horizontal_profile(
+    t: FloatArray, t0: float, t1: float, lift_fraction: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """s(t), ds/dt, d2s/dt2 of a swing's horizontal min-jerk profile (module docstring): from 0 at
+    t0 + a T to 1 at t1 - a T, with T = t1 - t0 and a = ``lift_fraction``; constant outside.
+    """
+    dur = t1 - t0
+    a = lift_fraction
+    span = (1.0 - 2.0 * a) * dur
+    s, ds, dds = min_jerk(((t - t0) / dur - a) / (1.0 - 2.0 * a))
+    return s, ds / span, dds / span**2
+
+
 @dataclass(frozen=True)
 class Swing:
     """One swing of a foot from p0 (orientation q0) at t0 to p1 (q1) at t1."""
@@ -75,11 +88,7 @@ class Swing:
     touchdown_speed: float = 0.0
 
     def _horizontal(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        dur = self.t1 - self.t0
-        a = self.lift_fraction
-        span = (1.0 - 2.0 * a) * dur
-        s, ds, dds = min_jerk(((t - self.t0) / dur - a) / (1.0 - 2.0 * a))
-        return s, ds / span, dds / span**2
+        return horizontal_profile(t, self.t0, self.t1, self.lift_fraction)
 
     def _vertical(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         dur = self.t1 - self.t0
