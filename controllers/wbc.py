@@ -35,7 +35,8 @@ from controllers.contacts import (
 from controllers.errors import InvalidPlan
 from controllers.ik import JointTrajectory
 from controllers.policy import MODE_SAFE, FailurePolicy, FailurePolicyConfig, TickFailure
-from controllers.qp_backend import QPSettings, QPSolution, SparseQP
+from controllers.qp_backend import STATUS_NON_FINITE, QPSettings, QPSolution, SparseQP
+from controllers.qp_fallback import STAGE_NONE, FallbackConfig, FallbackResult, QPFallback
 from controllers.references import SIDES, build_references
 from controllers.schedule import ContactSchedule, FootPhase, ScheduleConfig
 from controllers.step_adjust import StepAdjustConfig, StepAdjuster
@@ -194,6 +195,11 @@ class WBCConfig:
             (:mod:`controllers.step_adjust`): 0 (the default) plays the plan's footholds, 1 solves
             Eq. 18's condition again from the measured state, in [0, 2].
         step_adjust: the replanning's other settings.
+        qp_fallback: 0 (the default): a failed OSQP solve fails the tick (the policy holds the last
+            torques). 1: it is solved again by :mod:`controllers.qp_fallback`, exactly (DAQP) and,
+            if infeasible, with the stance soles' no-acceleration rows relaxed (slack costed
+            ``fallback.slack_weight``; dynamics, torque limits and friction stay hard).
+        fallback: the fallback's settings.
         refresh_kinematics: run ``mj_forward`` at the start of ``compute``. Needed after
             ``mj_step`` (whose derived quantities belong to the state before the step); turn it
             off when the caller runs ``mj_step1`` before ``compute`` and ``mj_step2`` after.
@@ -218,6 +224,8 @@ class WBCConfig:
     late_descent_speed: float = 0.1
     lateral_replan: float = 0.0
     step_adjust: StepAdjustConfig = field(default_factory=StepAdjustConfig)
+    qp_fallback: int = 0
+    fallback: FallbackConfig = field(default_factory=FallbackConfig)
     refresh_kinematics: bool = True
     weights: WBCWeights = field(default_factory=WBCWeights)
     qp: QPSettings = field(default_factory=QPSettings)
@@ -246,6 +254,11 @@ class WBCConfig:
                 f"WBCConfig.lateral_replan must be in [0, {MAX_REPLAN_GAIN:g}], got {self.lateral_replan!r}; "
                 "hint: 0 plays the plan's footholds, 1 is the full Eq. 18 correction"
             )
+        if isinstance(self.qp_fallback, bool) or self.qp_fallback not in (0, 1):
+            raise ValueError(
+                f"WBCConfig.qp_fallback must be 0 or 1, got {self.qp_fallback!r}; "
+                "hint: 1 solves a failed tick again with DAQP, relaxing the stance rows if infeasible"
+            )
         for name in ("angular_momentum_damping", "stance_damping", "unload_time", "late_descent_speed"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -264,6 +277,10 @@ class QPStats:
         solve_time: OSQP's solve time, in [s].
         setup_time: wall time from the start of ``compute`` to the solve (state refresh,
             schedule, assembly, OSQP update), in [s].
+        fallback: the :mod:`controllers.qp_fallback` stage whose solution was applied
+            (``"exact"``, ``"relaxed"``), ``""`` when OSQP's was (or none).
+        stance_slack: the relaxed stage's largest stance-row slack, in [m/s^2] or [rad/s^2]
+            (0 otherwise).
     """
 
     status: str
@@ -273,6 +290,8 @@ class QPStats:
     dual_residual: float
     solve_time: float
     setup_time: float
+    fallback: str = STAGE_NONE
+    stance_slack: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -372,6 +391,11 @@ class WholeBodyController:
        foot (with 4. this zeroes all its forces). The corner forces being unilateral keeps each
        foot's CoP inside its sole; there is no separate CoP row.
 
+    **When OSQP fails** (``qp_fallback`` 1): the same problem goes to
+    :class:`~controllers.qp_fallback.QPFallback`: DAQP exactly, then, if it is infeasible, with the
+    rows of 3. relaxed by a costed slack (the lowest-priority hard rows: a demand on the motion,
+    not contact physics); the stage and the slack are in :class:`QPStats`.
+
     **Cost** ½ Σ_i w_i ‖T_i a - b_i‖² + ½ w_qdd ‖a‖² + ½ Σ_s v_sᵀ W_v v_s - q_fᵀ v (weights in
     :class:`WBCWeights`):
 
@@ -459,6 +483,9 @@ class WholeBodyController:
         """A late swing foot's descent speed: the configured one or the plan's touchdown speed, m/s."""
         self._prepare_problem()
         self.qp = solver if solver is not None else SparseQP(self.p_mask, self.a_mask, self.config.qp)
+        self._fallback = QPFallback(self.config.fallback) if self.config.qp_fallback else None
+        self._relaxable = np.zeros(self.m, dtype=bool)
+        self._relaxable[self._r_con_all] = True  # the stance soles' rows (class docstring, 3.)
         if (self.qp.n, self.qp.m) != (self.n, self.m):
             raise InvalidPlan(f"injected solver has size {(self.qp.n, self.qp.m)}, expected {(self.n, self.m)}")
         self._prev_t: float | None = None
@@ -736,16 +763,23 @@ class WholeBodyController:
         self._assemble(data, t, k, phases)
         built = time.perf_counter()
         sol = self.qp.solve(self._P, self._qvec, self._A, self._l, self._u)
+        fb = None
+        if not sol.success and self._fallback is not None and sol.status != STATUS_NON_FINITE:
+            fb = self._fallback.solve(self._P, self._qvec, self._A, self._l, self._u, self._relaxable)
+            sol = self._with_fallback(sol, fb)
         tau_j, reason = self._torques(sol, t)
         tau, mode = self.policy.apply(tau_j, q_j, qd_j, reason)
+        used = fb is not None and fb.success and reason is None
         stats = QPStats(
             sol.status,
             reason is None,
             sol.iterations,
             sol.primal_residual,
             sol.dual_residual,
-            sol.solve_time,
+            sol.solve_time + (fb.solve_time if fb is not None else 0.0),
             built - started + sol.update_time,
+            fb.stage if used and fb is not None else STAGE_NONE,
+            fb.slack if used and fb is not None else 0.0,
         )
         return self._result(t, k, tau, mode, stats, sol if reason is None else None, stance, started)
 
@@ -940,6 +974,13 @@ class WholeBodyController:
             + g.kd * (ref.sole_angular_velocity[i][k] - twist[3:])
         )
         return out
+
+    @staticmethod
+    def _with_fallback(sol: QPSolution, fb: FallbackResult) -> QPSolution:
+        """OSQP's failed solution with the fallback's x when it found one, else with both reasons."""
+        if fb.success:
+            return replace(sol, success=True, x=fb.x, y=None)
+        return replace(sol, status=f"{sol.status} (fallback: {fb.status})")
 
     def _torques(self, sol: QPSolution, t: float) -> tuple[FloatArray | None, TickFailure | None]:
         """Joint torques of a successful solve, or why it cannot be used."""

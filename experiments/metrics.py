@@ -19,7 +19,11 @@ The log is a mapping of arrays sampled every control tick (see :mod:`experiments
   ``qp_margin_min`` (n,) the smallest margin of the QP's own forces; ``qp_friction_slack`` (n,)
   the soft friction pyramid's largest corner slack, N (0 with the hard one, NaN for an external
   controller);
-* ``qp_ok`` (n,) bool, ``qp_solve_time`` (n,) s, ``tick_time`` (n,) s.
+* ``qp_ok`` (n,) bool, ``qp_solve_time`` (n,) s (OSQP's, plus the fallback's when it ran),
+  ``tick_time`` (n,) s; ``qp_fallback`` (n,) int8, whose solution a tick applied when OSQP's failed
+  (0 none, 1 DAQP's exact one, 2 DAQP's with the stance rows relaxed:
+  :mod:`controllers.qp_fallback`), ``qp_stance_slack`` (n,) the relaxed rows' largest slack, m/s²
+  or rad/s² (0 otherwise).
 
 plus the run's events: touchdowns (planned and realised foothold and time), apex crossings
 (planned and realised velocity), the failure reason and whether the robot fell.
@@ -37,6 +41,8 @@ from numpy.typing import NDArray
 
 from planner.plan import Foothold, Plan
 from planner.side import Side
+
+LOG_STAGE_RELAXED = 2  # the qp_fallback value of a tick that applied the relaxed solution (qp_fallback.STAGES)
 
 if TYPE_CHECKING:
     from experiments.failure import Failure
@@ -68,6 +74,9 @@ METRIC_KEYS = (
     "qp_friction_slack_max",
     "cop_offset_max",
     "qp_failures",
+    "qp_fallback_ticks",
+    "qp_relaxed_ticks",
+    "qp_stance_slack_max",
     "qp_solve_time_median",
     "qp_solve_time_p99",
     "per_step",
@@ -106,6 +115,9 @@ class Metrics:
     qp_friction_slack_max: float | None
     cop_offset_max: float | None
     qp_failures: int | None
+    qp_fallback_ticks: int | None
+    qp_relaxed_ticks: int | None
+    qp_stance_slack_max: float | None
     qp_solve_time_median: float | None
     qp_solve_time_p99: float | None
     per_step: tuple[Mapping[str, Any], ...]
@@ -224,6 +236,9 @@ def compute_metrics(
     margins_all = np.asarray(log["margins_all"], float).ravel()
     margins_all = margins_all[np.isfinite(margins_all)]
     qp_ok = np.asarray(log["qp_ok"], bool)
+    fallback = np.asarray(log["qp_fallback"], np.int8) if "qp_fallback" in log else np.zeros(0, np.int8)
+    stance_slack = np.asarray(log["qp_stance_slack"], float) if "qp_stance_slack" in log else np.zeros(0)
+    stance_slack = stance_slack[np.isfinite(stance_slack)]
     solve = np.asarray(log["qp_solve_time"], float)
 
     by_hold = {td.foothold: td for td in touchdowns}
@@ -309,6 +324,10 @@ def compute_metrics(
         else None,
         "cop_offset_max": cop_offset,
         "qp_failures": int(np.count_nonzero(~qp_ok)),
+        # ticks that applied controllers.qp_fallback's solution (WBCConfig.qp_fallback; logs without it: 0)
+        "qp_fallback_ticks": int(np.count_nonzero(fallback)),
+        "qp_relaxed_ticks": int(np.count_nonzero(fallback == LOG_STAGE_RELAXED)),
+        "qp_stance_slack_max": float(np.max(stance_slack, initial=0.0)),
         "qp_solve_time_median": _nan_stat(np.median, solve),
         "qp_solve_time_p99": _nan_stat(lambda a: np.percentile(a, 99), solve),
         "per_step": per_step,

@@ -294,6 +294,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="replan lateral footholds from the measured CoM state (controllers.step_adjust): 0 off, 1 the full "
         f"Eq. 18 correction, at most {MAX_REPLAN_GAIN:g}",
     )
+    p.add_argument(
+        "--qp-fallback",
+        action="store_true",
+        help="solve a failed QP tick again (controllers.qp_fallback: DAQP exactly, then with the stance rows "
+        "relaxed) instead of holding the last torques",
+    )
     p.add_argument("--tail", type=float, default=TAIL, help="s simulated after the plan ends")
     p.add_argument("--no-progress", action="store_true")
     return p
@@ -366,14 +372,17 @@ def summary(metrics: Mapping[str, Any]) -> str:
         f"{fmt(m.get('touchdown_skid_max_speed'), 1e3, ' mm/s')}; friction margin "
         f"p05 {fmt(m.get('friction_margin_p05'))}, min {fmt(m.get('friction_margin_min'))}, "
         f"QP min {fmt(m.get('friction_margin_qp_min'))}",
-        f"QP failures {m.get('qp_failures')}, solve median {fmt(m.get('qp_solve_time_median'), 1e6, ' us')}, "
+        f"QP failures {m.get('qp_failures')} (fallback ticks {m.get('qp_fallback_ticks')}, relaxed "
+        f"{m.get('qp_relaxed_ticks')}, stance slack max {fmt(m.get('qp_stance_slack_max'))}), "
+        f"solve median {fmt(m.get('qp_solve_time_median'), 1e6, ' us')}, "
         f"p99 {fmt(m.get('qp_solve_time_p99'), 1e6, ' us')}; real-time factor {fmt(m.get('real_time_factor'))}",
     ]
     return "\n".join(lines)
 
 
 def controller_from_args(args: argparse.Namespace) -> WBCConfig:
-    """The whole-body controller's settings of parsed arguments (the defaults but ``--lateral-replan``).
+    """The whole-body controller's settings of parsed arguments (the defaults but ``--lateral-replan``
+    and ``--qp-fallback``).
 
     Raises:
         experiments.errors.ConfigError: ``--lateral-replan`` out of range.
@@ -384,7 +393,7 @@ def controller_from_args(args: argparse.Namespace) -> WBCConfig:
             f"--lateral-replan: expected a gain in [0, {MAX_REPLAN_GAIN:g}], got {gain!r}; hint: 1 is the full "
             "Eq. 18 correction, 0 plays the plan's footholds"
         )
-    return WBCConfig(lateral_replan=gain)
+    return WBCConfig(lateral_replan=gain, qp_fallback=int(getattr(args, "qp_fallback", False)))
 
 
 def config_from_args(args: argparse.Namespace) -> WalkConfig:

@@ -23,6 +23,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.qp_fallback import STAGES
 from controllers.step_adjust import Replan
 from controllers.wbc import TickResult
 from experiments.metrics import ApexCrossing, Touchdown
@@ -37,6 +38,7 @@ LOG_FILE = "log.npz"
 PARTIAL_DIR = "log.partial"  # the parts written while the walk runs
 MAX_CONTACTS = 32  # columns of the per-contact margin log (the feet make 8-16 on a heightfield)
 MODES = {"ok": 0, "hold": 1, "safe": 2}
+FALLBACK_STAGES = STAGES  # qp_fallback: 0 OSQP's solution (or none), 1 DAQP's exact, 2 DAQP's relaxed
 _SIDES = tuple(Side)  # the index order of sim.measure.Contacts.side
 LOADED_CONTACT_FORCE = LOAD_THRESHOLD  # N: a contact is loaded under the same 15 N as a foot
 REPORTED_SHIFT = 1e-3  # m: a replanned foothold moved at least this is named in the touchdown's event text
@@ -84,6 +86,8 @@ class TickLog:
             "qp_iterations": np.zeros(n, dtype=np.int32),
             "qp_solve_time": f(),
             "qp_friction_slack": f(),
+            "qp_fallback": np.zeros(n, dtype=np.int8),
+            "qp_stance_slack": f(),
             "tick_time": f(),
             "pelvis_height": f(),
             "torso_tilt": f(),
@@ -140,6 +144,8 @@ class TickLog:
         a["qp_iterations"][i] = tick.qp.iterations
         a["qp_solve_time"][i] = tick.qp.solve_time
         a["qp_friction_slack"][i] = tick.friction_slack
+        a["qp_fallback"][i] = FALLBACK_STAGES.index(tick.qp.fallback)
+        a["qp_stance_slack"][i] = tick.qp.stance_slack
         a["tick_time"][i] = tick.tick_time
         a["pelvis_height"][i] = data.qpos[2]
         a["torso_tilt"][i] = math.acos(max(-1.0, min(1.0, float(data.xmat[torso][8]))))
