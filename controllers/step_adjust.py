@@ -1,4 +1,5 @@
-r"""Lateral foothold replanning from the measured CoM state (Eq. 18 closed around the plan).
+r"""Foothold replanning from the measured CoM state (Eq. 18 closed around the plan), lateral and
+sagittal.
 
 The planner chooses each lateral foothold so that the lateral CoM velocity is zero when the CoM
 crosses that step's apex (Sec. III-B, Eq. 18, Algorithm 1), from the *planned* state at the
@@ -8,6 +9,8 @@ state, and the rest of the walk becomes the plan *translated* laterally.
 **The translated plan.** Every foothold j gets a lateral offset O_j from the plan's (its target
 is the planned foothold + O_j, and the vertical change of its board's plane there). By default
 O_j is the offset L_{j-1} at which the previous step really landed (the translation persists).
+One adjuster works on one axis (``axis``: 1 lateral, 0 sagittal); the controller runs one per
+axis it replans and adds their offsets.
 The lateral CoM reference is y*(t) + O_c(t), with O_c the offset of the single-contact step,
 blended between steps i and i+1 by a minimum-jerk profile over their double-support window (at
 least ``blend`` long, centred on the transition when the window is shorter). The swing sole's
@@ -42,6 +45,15 @@ same min-jerk s(t), so it passes the stance foot (s = 1/2) half-way between its 
 landing widths, and that mean must be at least the sole's width plus the gap (the legs do not
 cross). It is recomputed every ``period``
 while the swing is younger than ``freeze``, then held.
+
+**Sagittally** the same condition (the deviation's velocity zero at step j's apex) restores the
+planned apex velocity of Eq. 10's phase curve after a push: the sagittal deviation obeys the same
+linearised pendulum (Eq. 10 with the plan's height, as Eq. 13 laterally) and the ankle's
+authority d is ``cop_fraction`` of the sole's half *length*. The move is bounded by
+``sagittal_max_shift`` (the leg's reach is not re-checked: the offline IK is of the planned
+footholds) and keeps the sole flush on its foothold's board plane (heel, centre and toe: the
+terrain there is that plane, so it may move onto a coplanar neighbour but not over a riser),
+as the authors' successors re-place a foot when a push leaves the planned phase-space tube.
 """
 
 from __future__ import annotations
@@ -63,6 +75,10 @@ from planner.swing import horizontal_profile, min_jerk
 FloatArray = NDArray[np.float64]
 
 RECORD_CHANGE = 1e-3  # m: a replan that would move a target less than this keeps the old one
+SAGITTAL, LATERAL = 0, 1  # the axis an adjuster replans (world x forward, y left)
+AXIS_NAMES = ("x", "y")
+X_RANGE_STEP = 0.005  # m: the sampling of a sagittal move's admissible range on the terrain
+FLUSH = 0.002  # m: a sole is on its foothold's board where the terrain is within this of the board's plane
 MIN_OMEGA2 = 1e-3  # 1/s^2: floor of the pendulum's omega^2 (never met on a valid plan)
 
 
@@ -73,8 +89,10 @@ class StepAdjustConfig:
     Attributes:
         period: time between replans of a swinging foot's foothold, in [s].
         freeze: fraction of the swing after which the foothold is held, in (0, 1].
-        max_shift: largest move of a foothold from the previous step's offset, in [m].
-        cop_fraction: the ankle's authority d as a fraction of the sole's half width, in [0, 1].
+        max_shift: largest lateral move of a foothold from the previous step's offset, in [m].
+        sagittal_max_shift: largest sagittal move of a foothold from the previous step's offset, in [m].
+        cop_fraction: the ankle's authority d as a fraction of the sole's half width (lateral) or
+            half length (sagittal), in [0, 1].
         blend: shortest CoM reference blend between two steps' offsets, in [s].
         foot_gap: least lateral gap between the two soles' inner edges as the swinging foot
             passes the stance foot, in [m] (module docstring).
@@ -83,6 +101,7 @@ class StepAdjustConfig:
     period: float = 0.01
     freeze: float = 0.8
     max_shift: float = 0.2
+    sagittal_max_shift: float = 0.1
     cop_fraction: float = 0.5
     blend: float = 0.1
     foot_gap: float = 0.03
@@ -94,8 +113,10 @@ class StepAdjustConfig:
                 raise ValueError(f"StepAdjustConfig.{name} must be finite and > 0, got {value!r}")
         if not (0 < self.freeze <= 1):
             raise ValueError(f"StepAdjustConfig.freeze must be in (0, 1], got {self.freeze!r}")
-        if not (math.isfinite(self.max_shift) and self.max_shift >= 0):
-            raise ValueError(f"StepAdjustConfig.max_shift must be finite and >= 0, got {self.max_shift!r}")
+        for name in ("max_shift", "sagittal_max_shift"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value >= 0):
+                raise ValueError(f"StepAdjustConfig.{name} must be finite and >= 0, got {value!r}")
         if not (math.isfinite(self.foot_gap) and self.foot_gap >= 0):
             raise ValueError(f"StepAdjustConfig.foot_gap must be finite and >= 0, got {self.foot_gap!r}")
         if not (0 <= self.cop_fraction <= 1):
@@ -104,27 +125,29 @@ class StepAdjustConfig:
 
 @dataclass(frozen=True)
 class Replan:
-    """One move of a foothold by the replanning.
+    """One move of a foothold by the replanning, along one axis.
 
     Attributes:
         time: when, in [s].
         step: the spec step whose foothold moved.
         side: the foot travelling to it.
-        com: the measured CoM (y, ẏ), in [m], [m/s].
+        axis: ``"y"`` (lateral) or ``"x"`` (sagittal).
+        com: the measured CoM along the axis and its velocity, in [m], [m/s].
         deviation: the measured deviation (e, ė) from the translated plan, in [m], [m/s].
-        planned_y: the plan's lateral foothold, in [m].
-        old_y, new_y: the target before and after, in [m].
-        clamped: the move was bounded (``max_shift`` or the step-width range).
+        planned: the plan's foothold coordinate, in [m].
+        old, new: the target coordinate before and after, in [m].
+        clamped: the move was bounded (the largest shift, the step-width range, the board).
     """
 
     time: float
     step: int
     side: Side
+    axis: str
     com: tuple[float, float]
     deviation: tuple[float, float]
-    planned_y: float
-    old_y: float
-    new_y: float
+    planned: float
+    old: float
+    new: float
     clamped: bool
 
 
@@ -139,6 +162,7 @@ class _Swing:
     k_tau: int  # sample of the transition to ``step``
     phi_b: FloatArray  # (2, 2): open-loop map from the transition to the step's apex
     plane: Callable[[float, float], float] | None  # the landing board's plane height
+    x_range: tuple[float, float]  # where the sole's centre may land sagittally on its board
 
 
 def _plane_of(plan: Plan, hold: Foothold) -> Callable[[float, float], float] | None:
@@ -149,6 +173,36 @@ def _plane_of(plan: Plan, hold: Foothold) -> Callable[[float, float], float] | N
     return lambda x, y: float(np.asarray(board.plane_height(x, y)).item())
 
 
+def _x_range(plan: Plan, hold: Foothold, half_length: float, reach: float) -> tuple[float, float]:
+    """Where a sole of ``half_length`` may be centred sagittally within ``reach`` of ``hold``: the
+    contiguous interval around the planned x, sampled every ``X_RANGE_STEP``, where the terrain
+    under its heel, centre and toe is the plane of the foothold's board (``FLUSH`` tolerance);
+    the planned x alone when it has no board.
+    """
+    x, y = hold.position[0], hold.position[1]
+    index = plan.terrain.board_index(x, y)
+    if index is None or reach <= 0:
+        return (x, x)
+    board = plan.terrain.boards[index]
+
+    def flush(xc: float) -> bool:
+        xs = np.array([xc - half_length, xc, xc + half_length])
+        heights = plan.terrain.height(xs, np.full(3, y))
+        return bool(np.all(np.abs(heights - board.plane_height(xs, y)) <= FLUSH))
+
+    n = math.ceil(reach / X_RANGE_STEP)
+    bounds = []
+    for sign in (-1.0, 1.0):
+        edge = x
+        for i in range(1, n + 1):
+            xc = x + sign * min(i * X_RANGE_STEP, reach)
+            if not flush(xc):
+                break
+            edge = xc
+        bounds.append(edge)
+    return (bounds[0], bounds[1])
+
+
 class StepAdjuster:
     """Stateful per run (module docstring): call :meth:`update` once per tick with the measured
     CoM, :meth:`landed` at each touchdown, then read :meth:`com_offset`, :meth:`swing_offset` and
@@ -156,15 +210,32 @@ class StepAdjuster:
 
     Args:
         plan: the plan being walked.
-        gain: the replanning gain (``WBCConfig.lateral_replan``), > 0.
+        gain: the replanning gain (``WBCConfig.lateral_replan`` or ``sagittal_replan``), > 0.
         kp, kd: the CoM task's PD gains, in [1/s^2], [1/s].
         half_width: the sole's half width, in [m].
         config: settings.
+        axis: :data:`LATERAL` (1) or :data:`SAGITTAL` (0).
+        half_length: the sole's half length, in [m] (needed sagittally).
+        replans: the list the moves are appended to (shared by the axes of one controller).
     """
 
     def __init__(
-        self, plan: Plan, gain: float, kp: float, kd: float, half_width: float, config: StepAdjustConfig | None = None
+        self,
+        plan: Plan,
+        gain: float,
+        kp: float,
+        kd: float,
+        half_width: float,
+        config: StepAdjustConfig | None = None,
+        *,
+        axis: int = LATERAL,
+        half_length: float | None = None,
+        replans: list[Replan] | None = None,
     ):
+        if axis not in (SAGITTAL, LATERAL):
+            raise ValueError(f"StepAdjuster: axis must be {SAGITTAL} (sagittal) or {LATERAL} (lateral), got {axis!r}")
+        if axis == SAGITTAL and (half_length is None or not half_length > 0):
+            raise ValueError(f"StepAdjuster: the sagittal axis needs the sole's half length > 0, got {half_length!r}")
         tr = plan.trajectory
         if tr is None:
             raise ValueError("plan has no trajectory")
@@ -172,7 +243,10 @@ class StepAdjuster:
         self.gain = float(gain)
         self.config = config or StepAdjustConfig()
         self.kp, self.kd = float(kp), float(kd)
-        self.authority = self.config.cop_fraction * float(half_width)
+        self.axis = axis
+        self.half_length = float(half_length) if half_length is not None else 0.0
+        self.authority = self.config.cop_fraction * float(half_width if axis == LATERAL else self.half_length)
+        self.max_shift = self.config.max_shift if axis == LATERAL else self.config.sagittal_max_shift
         lat = plan.spec.lateral
         self.width_range = (lat.step_width_min, lat.step_width_max)
         self.passing_width = 2.0 * half_width + self.config.foot_gap
@@ -209,12 +283,13 @@ class StepAdjuster:
                 for wk in w:  # the open-loop map, sample by sample
                     c, s = math.cosh(wk * self.dt), math.sinh(wk * self.dt)
                     phi_b = np.array([[c, s / wk], [wk * s, c]]) @ phi_b
-                self._swings[id(hold)] = _Swing(hold, stance, j, lift, k_tau, phi_b, _plane_of(plan, hold))
+                x_range = _x_range(plan, hold, self.half_length, self.max_shift if axis == SAGITTAL else 0.0)
+                self._swings[id(hold)] = _Swing(hold, stance, j, lift, k_tau, phi_b, _plane_of(plan, hold), x_range)
         self._target: dict[int, float] = {}  # id(foothold) -> O_j
         self._landed: dict[int, float] = {}  # id(foothold) -> L_j
         self._last = -math.inf
         self._windows = self._blend_windows()
-        self.replans: list[Replan] = []
+        self.replans: list[Replan] = replans if replans is not None else []
 
     # ----------------------------------------------------------------- offsets
 
@@ -243,14 +318,18 @@ class StepAdjuster:
         return self._landed.get(id(hold), self._offset(self._last_step))
 
     def target(self, hold: Foothold) -> tuple[float, float, float]:
-        """Where the controller sends the foot for ``hold``: the plan's foothold, translated."""
+        """Where the controller sends the foot for ``hold``: the plan's foothold, translated along
+        this adjuster's axis (and up or down its board's plane).
+        """
         d = self.offset(hold)
+        out = list(hold.position)
         sw = self._swings.get(id(hold))
-        dz = 0.0
         if sw is not None and sw.plane is not None and d:
             x, y = hold.position[0], hold.position[1]
-            dz = sw.plane(x, y + d) - sw.plane(x, y)
-        return (hold.position[0], hold.position[1] + d, hold.position[2] + dz)
+            moved = (x + d, y) if self.axis == SAGITTAL else (x, y + d)
+            out[2] += sw.plane(*moved) - sw.plane(x, y)
+        out[self.axis] += d
+        return (out[0], out[1], out[2])
 
     def com_offset(self, t: float) -> tuple[float, float, float]:
         """O_c and its first two time derivatives at plan time ``t`` (module docstring)."""
@@ -285,9 +364,11 @@ class StepAdjuster:
         if previous is None or previous.lift_time is None:
             return zero, zero.copy(), zero.copy()
         start = np.zeros(3)
-        start[1] = self._landed.get(id(previous), 0.0)
+        start[self.axis] = self._landed.get(id(previous), 0.0)
         tgt = self.target(hold)
-        end = np.array([0.0, tgt[1] - hold.position[1], tgt[2] - hold.position[2]])
+        end = np.zeros(3)
+        end[self.axis] = tgt[self.axis] - hold.position[self.axis]
+        end[2] = tgt[2] - hold.position[2]
         profile = horizontal_profile(
             np.array([t]), previous.lift_time, hold.land_time, self.plan.spec.swing.lift_fraction
         )
@@ -297,9 +378,9 @@ class StepAdjuster:
 
     # ----------------------------------------------------------------- events
 
-    def landed(self, hold: Foothold, y: float) -> None:
-        """Record where a foot landed on ``hold`` (the sole site's y), in [m]."""
-        self._landed[id(hold)] = float(y) - hold.position[1]
+    def landed(self, hold: Foothold, position: FloatArray) -> None:
+        """Record where a foot landed on ``hold`` (the sole site's position), in [m]."""
+        self._landed[id(hold)] = float(position[self.axis]) - hold.position[self.axis]
 
     def update(
         self,
@@ -308,7 +389,7 @@ class StepAdjuster:
         com: FloatArray,
         com_velocity: FloatArray,
         phases: Mapping[Side, FootPhase],
-        sole_y: Mapping[Side, float],
+        sole: Mapping[Side, FloatArray],
     ) -> None:
         """Replan a swinging foot's foothold from the measured CoM when due (module docstring).
 
@@ -318,7 +399,7 @@ class StepAdjuster:
             com: the measured CoM (world), in [m].
             com_velocity: its velocity, in [m/s].
             phases: the schedule's phases this tick.
-            sole_y: per side the sole site's lateral position, in [m].
+            sole: per side the sole site's position, in [m].
         """
         if t - self._last < self.config.period - 1e-9:
             return
@@ -331,17 +412,20 @@ class StepAdjuster:
             if span <= 0 or not 0.0 <= (t - sw.lift) / span <= self.config.freeze or not phases[side.other].stance:
                 continue
             self._last = t
-            self._replan(t, k, sw, com, com_velocity, sole_y[side.other])
+            self._replan(t, k, sw, com, com_velocity, float(sole[side.other][self.axis]))
 
-    def _replan(self, t: float, k: int, sw: _Swing, com: FloatArray, com_velocity: FloatArray, stance_y: float) -> None:
+    def _replan(
+        self, t: float, k: int, sw: _Swing, com: FloatArray, com_velocity: FloatArray, stance_at: float
+    ) -> None:
         tr = self.plan.trajectory
         assert tr is not None
+        ax = self.axis
         c, cd, _ = self.com_offset(t)
-        e = float(com[1] - tr.com[k, 1] - c)
-        ed = float(com_velocity[1] - tr.com_velocity[k, 1] - cd)
+        e = float(com[ax] - tr.com[k, ax] - c)
+        ed = float(com_velocity[ax] - tr.com_velocity[k, ax] - cd)
         e0, ed0 = e, ed
         # the stance foot really stands at its own offset; relative to the translated plan:
-        cop = (stance_y - sw.stance.position[1]) - c
+        cop = (stance_at - sw.stance.position[ax]) - c
         dt, kp, kd, lim = self.dt, self.kp, self.kd, self.authority
         for kk in range(k, max(sw.k_tau, k)):
             w2 = self._w2[kk]
@@ -351,21 +435,17 @@ class StepAdjuster:
         pb = sw.phi_b
         delta0 = e + pb[1, 1] / pb[1, 0] * ed if pb[1, 0] else 0.0
         move = self.gain * math.copysign(max(abs(delta0) - lim, 0.0), delta0)
-        cfg = self.config
-        w_min, w_max = self.width_range
-        previous = self._previous[id(sw.hold)]
-        lift_y = previous.position[1] + self._landed.get(id(previous), 0.0)
-        # the swing passes the stance foot half-way between its lift-off and landing widths
-        w_min = max(w_min, 2.0 * self.passing_width - sw.hold.foot.sign * (lift_y - stance_y))
-        clamped = abs(move) > cfg.max_shift
-        move = max(-cfg.max_shift, min(cfg.max_shift, move))
+        clamped = abs(move) > self.max_shift
+        move = max(-self.max_shift, min(self.max_shift, move))
         hold = sw.hold
         new = self._offset(sw.step - 1) + move
-        width = hold.foot.sign * (hold.position[1] + new - stance_y)
-        if not w_min <= width <= w_max:
-            width = min(max(width, w_min), w_max)
-            new = stance_y + hold.foot.sign * width - hold.position[1]
-            clamped = True
+        if ax == LATERAL:
+            new, bounded = self._lateral_bounds(sw, new, stance_at)
+        else:
+            lo, hi = sw.x_range
+            bounded = not lo <= hold.position[0] + new <= hi
+            new = min(max(hold.position[0] + new, lo), hi) - hold.position[0]
+        clamped = clamped or bounded
         key = id(hold)
         old = self._target.get(key, self._offset(sw.step - 1))
         if abs(new - old) < RECORD_CHANGE:
@@ -376,11 +456,28 @@ class StepAdjuster:
                 t,
                 sw.step,
                 hold.foot,
-                (float(com[1]), float(com_velocity[1])),
+                AXIS_NAMES[ax],
+                (float(com[ax]), float(com_velocity[ax])),
                 (e0, ed0),
-                hold.position[1],
-                hold.position[1] + old,
-                hold.position[1] + new,
+                hold.position[ax],
+                hold.position[ax] + old,
+                hold.position[ax] + new,
                 clamped,
             )
         )
+
+    def _lateral_bounds(self, sw: _Swing, new: float, stance_y: float) -> tuple[float, bool]:
+        """The lateral offset ``new`` within the step-width range from the stance foot and the
+        legs-uncrossed rule (module docstring); and whether it was bounded.
+        """
+        w_min, w_max = self.width_range
+        previous = self._previous[id(sw.hold)]
+        lift_y = previous.position[1] + self._landed.get(id(previous), 0.0)
+        # the swing passes the stance foot half-way between its lift-off and landing widths
+        w_min = max(w_min, 2.0 * self.passing_width - sw.hold.foot.sign * (lift_y - stance_y))
+        hold = sw.hold
+        width = hold.foot.sign * (hold.position[1] + new - stance_y)
+        if w_min <= width <= w_max:
+            return new, False
+        width = min(max(width, w_min), w_max)
+        return stance_y + hold.foot.sign * width - hold.position[1], True

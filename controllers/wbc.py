@@ -39,13 +39,13 @@ from controllers.qp_backend import STATUS_NON_FINITE, QPSettings, QPSolution, Sp
 from controllers.qp_fallback import STAGE_NONE, FallbackConfig, FallbackResult, QPFallback
 from controllers.references import SIDES, build_references
 from controllers.schedule import ContactSchedule, FootPhase, ScheduleConfig
-from controllers.step_adjust import StepAdjustConfig, StepAdjuster
+from controllers.step_adjust import LATERAL, SAGITTAL, Replan, StepAdjustConfig, StepAdjuster
 from controllers.tasks import PDGains, jacobian_rate_product, orientation_error
 from models.contract import CORNERS as CONTACT_CORNERS
 from models.contract import FREE_DOFS, HEEL_CORNERS, TOE_CORNERS
 from models.robot import RobotDescription, describe_robot
 from planner.body import REFERENCE_BODY
-from planner.plan import ContactMode, Plan
+from planner.plan import ContactMode, Foothold, Plan
 from planner.rotations import matrix_from_quat
 from planner.side import Side
 
@@ -55,7 +55,7 @@ FREE_QPOS = 7  # qpos entries of the floating base (position + quaternion)
 WRENCH = 6  # rows of a 6-D sole task / constraint
 NV_CONTACT = CONTACT_VARIABLES  # contact variables per foot
 _TASK_ROWS_FIXED = 9  # CoM (3) + angular momentum (3) + torso orientation (3)
-MAX_REPLAN_GAIN = 2.0  # WBCConfig.lateral_replan's largest value (twice the Eq. 18 correction)
+MAX_REPLAN_GAIN = 2.0  # WBCConfig.lateral_replan's and sagittal_replan's largest (twice the Eq. 18 correction)
 _FD_MAX_DT = 5e-3  # s, longest tick gap over which Jacobians are finite-differenced
 _TORQUE_TOLERANCE = 1e-3  # share of the torque range a solution may exceed before it is rejected
 _LOADED = 0.5  # share of min_normal_force above which a QP corner force counts as loaded
@@ -194,6 +194,9 @@ class WBCConfig:
         lateral_replan: gain of the lateral foothold replanning from the measured CoM state
             (:mod:`controllers.step_adjust`): 0 (the default) plays the plan's footholds, 1 solves
             Eq. 18's condition again from the measured state, in [0, 2].
+        sagittal_replan: gain of the sagittal foothold replanning (the same condition on the
+            sagittal deviation: the next apex velocity restored after a push), in [0, 2]; 0 (the
+            default) plays the plan's sagittal footholds.
         step_adjust: the replanning's other settings.
         qp_fallback: 0 (the default): a failed OSQP solve fails the tick (the policy holds the last
             torques). 1: it is solved again by :mod:`controllers.qp_fallback`, exactly (DAQP) and,
@@ -223,6 +226,7 @@ class WBCConfig:
     unload_time: float = 0.06
     late_descent_speed: float = 0.1
     lateral_replan: float = 0.0
+    sagittal_replan: float = 0.0
     step_adjust: StepAdjustConfig = field(default_factory=StepAdjustConfig)
     qp_fallback: int = 0
     fallback: FallbackConfig = field(default_factory=FallbackConfig)
@@ -249,11 +253,13 @@ class WBCConfig:
                 f"WBCConfig needs 0 <= min_normal_force < max_normal_force < inf, got "
                 f"{self.min_normal_force!r}, {self.max_normal_force!r}"
             )
-        if not (0.0 <= self.lateral_replan <= MAX_REPLAN_GAIN):
-            raise ValueError(
-                f"WBCConfig.lateral_replan must be in [0, {MAX_REPLAN_GAIN:g}], got {self.lateral_replan!r}; "
-                "hint: 0 plays the plan's footholds, 1 is the full Eq. 18 correction"
-            )
+        for name in ("lateral_replan", "sagittal_replan"):
+            gain = getattr(self, name)
+            if not (0.0 <= gain <= MAX_REPLAN_GAIN):
+                raise ValueError(
+                    f"WBCConfig.{name} must be in [0, {MAX_REPLAN_GAIN:g}], got {gain!r}; "
+                    "hint: 0 plays the plan's footholds, 1 is the full Eq. 18 correction"
+                )
         if isinstance(self.qp_fallback, bool) or self.qp_fallback not in (0, 1):
             raise ValueError(
                 f"WBCConfig.qp_fallback must be 0 or 1, got {self.qp_fallback!r}; "
@@ -462,18 +468,24 @@ class WholeBodyController:
             (self.robot.feet[SIDES[0]].site, self.robot.feet[SIDES[1]].site),
         )
         self.schedule = ContactSchedule(plan, self.config.schedule)
-        self.adjuster = (
+        self.replans: list[Replan] = []
+        """Every foothold move of the replanning, in time order (both axes)."""
+        self.adjusters = tuple(
             StepAdjuster(
                 plan,
-                self.config.lateral_replan,
+                gain,
                 self.config.com_gains.kp,
                 self.config.com_gains.kd,
                 0.5 * min(self.robot.feet[s].sole.width for s in SIDES),
                 self.config.step_adjust,
+                axis=axis,
+                half_length=0.5 * min(self.robot.feet[s].sole.length for s in SIDES),
+                replans=self.replans,
             )
-            if self.config.lateral_replan > 0
-            else None
+            for axis, gain in ((LATERAL, self.config.lateral_replan), (SAGITTAL, self.config.sagittal_replan))
+            if gain > 0
         )
+        """The foothold replanning, one :class:`~controllers.step_adjust.StepAdjuster` per axis it is on."""
         self._touchdowns_seen = 0
         self._phases: Mapping[Side, FootPhase] | None = None
         self.policy = FailurePolicy(self.config.policy, self.robot.actuators.tau_min, self.robot.actuators.tau_max)
@@ -749,9 +761,10 @@ class WholeBodyController:
         phases = self.schedule.update(t, touching, {s: data.site_xpos[self._sites[i]] for i, s in enumerate(SIDES)})
         self._phases = phases
         stance = MappingProxyType({s: phases[s].stance for s in SIDES})
-        if self.adjuster is not None and len(self.schedule.touchdowns) > self._touchdowns_seen:
+        if self.adjusters and len(self.schedule.touchdowns) > self._touchdowns_seen:
             for td in self.schedule.touchdowns[self._touchdowns_seen :]:
-                self.adjuster.landed(phases[td.side].foothold, float(td.position[1]))
+                for adj in self.adjusters:
+                    adj.landed(phases[td.side].foothold, td.position)
             self._touchdowns_seen = len(self.schedule.touchdowns)
         if self.policy.mode == MODE_SAFE:
             tau, mode = self.policy.apply(None, q_j, qd_j, self.policy.detail)
@@ -816,17 +829,12 @@ class WholeBodyController:
         g = cfg.com_gains
         com_err = ref.com[k] - data.subtree_com[pelvis]
         b[0:3] = ref.com_acceleration[k] + g.kp * com_err + g.kd * (ref.com_velocity[k] - tqd[0:3]) - ch_dot_qd[0:3]
-        if self.adjuster is not None:
-            self.adjuster.update(
-                t,
-                k,
-                data.subtree_com[pelvis],
-                tqd[0:3],
-                phases,
-                {s_: float(data.site_xpos[self._sites[i]][1]) for i, s_ in enumerate(SIDES)},
-            )
-            e, ed, edd = self.adjuster.com_offset(t)
-            b[1] += edd + g.kp * e + g.kd * ed
+        if self.adjusters:
+            soles = {s_: data.site_xpos[self._sites[i]] for i, s_ in enumerate(SIDES)}
+            for adj in self.adjusters:
+                adj.update(t, k, data.subtree_com[pelvis], tqd[0:3], phases, soles)
+                e, ed, edd = adj.com_offset(t)
+                b[adj.axis] += edd + g.kp * e + g.kd * ed
         b[3:6] = (
             ref.angular_momentum_rate[k]
             + cfg.angular_momentum_damping * (ref.angular_momentum[k] - tqd[3:6])
@@ -955,7 +963,7 @@ class WholeBodyController:
             r_ref = self._foothold_rot[id(hold)]
             speed = self.late_descent_speed
             normal = r_ref[:, 2]
-            target = hold.position if self.adjuster is None else self.adjuster.target(hold)
+            target = self._target(hold)
             p_ref = np.asarray(target) - normal * (speed * (t - hold.land_time))
             out[:3] = g.kp * (p_ref - p) + g.kd * (-speed * normal - twist[:3])
             out[3:] = g.kp * orientation_error(r_ref, r_site) - g.kd * twist[3:]
@@ -965,8 +973,8 @@ class WholeBodyController:
             + g.kp * (ref.sole_position[i][k] - p)
             + g.kd * (ref.sole_velocity[i][k] - twist[:3])
         )
-        if self.adjuster is not None:
-            dp, dv, da = self.adjuster.swing_offset(phase.foothold, t)
+        for adj in self.adjusters:
+            dp, dv, da = adj.swing_offset(phase.foothold, t)
             out[:3] += da + g.kp * dp + g.kd * dv
         out[3:] = (
             ref.sole_angular_acceleration[i][k]
@@ -1051,14 +1059,26 @@ class WholeBodyController:
         )
 
     def _com_reference(self, t: float, k: int) -> FloatArray:
-        if self.adjuster is None:
+        if not self.adjusters:
             return self.ref.com[k]
         out = np.array(self.ref.com[k])
-        out[1] += self.adjuster.com_offset(t)[0]
+        for adj in self.adjusters:
+            out[adj.axis] += adj.com_offset(t)[0]
         return out
 
+    def _target(self, hold: Foothold) -> tuple[float, float, float]:
+        """Where the foot is sent for ``hold``: the plan's foothold moved by every axis's replanning."""
+        if not self.adjusters:
+            return hold.position
+        if len(self.adjusters) == 1:
+            return self.adjusters[0].target(hold)
+        out = np.array(hold.position, dtype=float)
+        for adj in self.adjusters:
+            out += np.asarray(adj.target(hold)) - hold.position  # planes: the moves add
+        return (float(out[0]), float(out[1]), float(out[2]))
+
     def _targets(self) -> Mapping[Side, tuple[float, float, float]] | None:
-        if self.adjuster is None or self._phases is None:
+        if not self.adjusters or self._phases is None:
             return None
-        adj = self.adjuster
-        return MappingProxyType({s: adj.target(self._phases[s].foothold) for s in SIDES})
+        phases = self._phases
+        return MappingProxyType({s: self._target(phases[s].foothold) for s in SIDES})

@@ -394,18 +394,21 @@ def builtin_controller(episode: Episode) -> WholeBodyController:
 
 
 def replan_record(r: Replan) -> dict[str, Any]:
-    """A foothold replan as plain data (``events.jsonl``)."""
+    """A foothold replan as plain data (``events.jsonl``): the coordinates are along ``axis``
+    (``"y"`` lateral, ``"x"`` sagittal), in [m] and [m/s].
+    """
     return {
         "time": r.time,
         "step": r.step,
         "side": r.side.value,
-        "com_y": r.com[0],
-        "com_vy": r.com[1],
-        "deviation_y": r.deviation[0],
-        "deviation_vy": r.deviation[1],
-        "planned_y": r.planned_y,
-        "old_y": r.old_y,
-        "new_y": r.new_y,
+        "axis": r.axis,
+        "com": r.com[0],
+        "com_velocity": r.com[1],
+        "deviation": r.deviation[0],
+        "deviation_velocity": r.deviation[1],
+        "planned": r.planned,
+        "old": r.old,
+        "new": r.new,
         "clamped": r.clamped,
     }
 
@@ -428,10 +431,8 @@ def drive(episode: Episode, controller: WholeBodyController, observer: Observer,
             _, events = episode.step(tick.torque, tick)
             for text in events:
                 observer.event("walk", time=float(data.time), text=text)
-            if controller.adjuster is not None and len(controller.adjuster.replans) > len(
-                episode.detector.events.replans
-            ):
-                for r in controller.adjuster.replans[len(episode.detector.events.replans) :]:
+            if len(controller.replans) > len(episode.detector.events.replans):
+                for r in controller.replans[len(episode.detector.events.replans) :]:
                     episode.detector.events.replans.append(r)
                     observer.event("replan", **replan_record(r))
             if not tick.qp.success:

@@ -127,9 +127,12 @@ def _plot_footholds(plan: Plan, log: Mapping[str, np.ndarray], touchdowns: Seque
     ax1.plot(log["com_plan"][:, 0], log["com_plan"][:, 1], "k--", lw=0.8, label="CoM (plan)")
     ax1.set(xlabel="x (m)", ylabel="y (m)", title="footholds: planned (squares), replanned (crosses), landed (dots)")
     ax1.set_aspect("equal", adjustable="datalim")
-    steps = [td.foothold for td in touchdowns]
-    ax2.bar(steps, [(td.target[1] - td.planned_position[1]) * 1e3 for td in touchdowns], color="tab:gray")
-    ax2.set(xlabel="foothold", ylabel="lateral shift by replanning (mm)")
+    steps = np.array([td.foothold for td in touchdowns], dtype=float)
+    for offset, axis, name, color in ((-0.2, 0, "sagittal (x)", "tab:olive"), (0.2, 1, "lateral (y)", "tab:gray")):
+        shift = [(td.target[axis] - td.planned_position[axis]) * 1e3 for td in touchdowns]
+        ax2.bar(steps + offset, shift, width=0.4, color=color, label=name)
+    ax2.set(xlabel="foothold", ylabel="shift by replanning (mm)")
+    ax2.legend(fontsize=7)
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3)
     ax1.legend(fontsize=7)

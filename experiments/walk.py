@@ -295,6 +295,14 @@ def build_parser() -> argparse.ArgumentParser:
         f"Eq. 18 correction, at most {MAX_REPLAN_GAIN:g}",
     )
     p.add_argument(
+        "--sagittal-replan",
+        type=float,
+        default=0.0,
+        metavar="GAIN",
+        help="replan sagittal footholds from the measured CoM state (the next apex velocity restored after a "
+        f"push): 0 off, 1 the full correction, at most {MAX_REPLAN_GAIN:g}",
+    )
+    p.add_argument(
         "--qp-fallback",
         action="store_true",
         help="solve a failed QP tick again (controllers.qp_fallback: DAQP exactly, then with the stance rows "
@@ -381,19 +389,26 @@ def summary(metrics: Mapping[str, Any]) -> str:
 
 
 def controller_from_args(args: argparse.Namespace) -> WBCConfig:
-    """The whole-body controller's settings of parsed arguments (the defaults but ``--lateral-replan``
-    and ``--qp-fallback``).
+    """The whole-body controller's settings of parsed arguments (the defaults but ``--lateral-replan``,
+    ``--sagittal-replan`` and ``--qp-fallback``).
 
     Raises:
-        experiments.errors.ConfigError: ``--lateral-replan`` out of range.
+        experiments.errors.ConfigError: a replanning gain out of range.
     """
-    gain = args.lateral_replan
-    if not (math.isfinite(gain) and 0.0 <= gain <= MAX_REPLAN_GAIN):
-        raise ConfigError(
-            f"--lateral-replan: expected a gain in [0, {MAX_REPLAN_GAIN:g}], got {gain!r}; hint: 1 is the full "
-            "Eq. 18 correction, 0 plays the plan's footholds"
-        )
-    return WBCConfig(lateral_replan=gain, qp_fallback=int(getattr(args, "qp_fallback", False)))
+    gains: dict[str, float] = {}
+    for name in ("lateral_replan", "sagittal_replan"):
+        gain = getattr(args, name, 0.0)
+        if not (math.isfinite(gain) and 0.0 <= gain <= MAX_REPLAN_GAIN):
+            raise ConfigError(
+                f"--{name.replace('_', '-')}: expected a gain in [0, {MAX_REPLAN_GAIN:g}], got {gain!r}; hint: 1 is "
+                "the full Eq. 18 correction, 0 plays the plan's footholds"
+            )
+        gains[name] = float(gain)
+    return WBCConfig(
+        lateral_replan=gains["lateral_replan"],
+        sagittal_replan=gains["sagittal_replan"],
+        qp_fallback=int(getattr(args, "qp_fallback", False)),
+    )
 
 
 def config_from_args(args: argparse.Namespace) -> WalkConfig:

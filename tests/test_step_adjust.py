@@ -1,8 +1,8 @@
-"""Lateral foothold replanning from the measured CoM state (controllers.step_adjust).
+"""Foothold replanning from the measured CoM state (controllers.step_adjust), lateral and sagittal.
 
 The unit tests drive :class:`StepAdjuster` with made-up measurements on a real plan and check the
-replanned footholds against an independent integration of the linearised lateral pendulum; the
-physics tests walk a pushed ``flat`` preset with and without the replanning.
+replanned footholds against an independent integration of the linearised pendulum; the physics
+tests walk a pushed preset with and without the replanning.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 import planner
 from controllers.phases import footholds_of
 from controllers.schedule import FootPhase
-from controllers.step_adjust import StepAdjustConfig, StepAdjuster
+from controllers.step_adjust import LATERAL, SAGITTAL, StepAdjustConfig, StepAdjuster
 from controllers.wbc import WBCConfig
 from experiments.config import EpisodeConfig
 from experiments.episode import run_episode
@@ -27,6 +27,7 @@ from planner.presets import build_preset
 from planner.side import Side
 
 HALF_WIDTH = 0.05  # m, the biped's sole half width
+HALF_LENGTH = 0.12  # m, its half length
 
 
 @pytest.fixture(scope="module")
@@ -67,10 +68,12 @@ def _replan_once(
     authority: float = 0.0,
     kp: float = 0.0,
     lift_width: float | None = None,
+    axis: int = LATERAL,
+    config: StepAdjustConfig | None = None,
 ) -> tuple[StepAdjuster, Foothold, float]:
     """An adjuster that saw one measurement (deviation e, ė from the plan) ``fraction`` into the
     swing to ``step`` (the swinging foot having stood ``lift_width`` from the stance foot, default
-    the plan's); returns it, the foothold and the time.
+    the plan's), along ``axis``; returns it, the foothold and the time.
     """
     tr = plan.trajectory
     assert tr is not None
@@ -78,14 +81,16 @@ def _replan_once(
     assert prev.lift_time is not None
     t = prev.lift_time + fraction * (hold.land_time - prev.lift_time)
     k = round(t / tr.dt)
-    cfg = StepAdjustConfig(cop_fraction=authority / HALF_WIDTH)
-    adj = StepAdjuster(plan, 1.0, kp, 2.0 * math.sqrt(kp), HALF_WIDTH, cfg)
-    com = np.array(tr.com[k]) + np.array([0.0, e, 0.0])
-    vel = np.array(tr.com_velocity[k]) + np.array([0.0, ed, 0.0])
-    sole_y = {hold.foot: float(prev.position[1]), stance.foot: float(stance.position[1])}
+    half = HALF_WIDTH if axis == LATERAL else HALF_LENGTH
+    cfg = config or StepAdjustConfig(cop_fraction=authority / half)
+    adj = StepAdjuster(plan, 1.0, kp, 2.0 * math.sqrt(kp), HALF_WIDTH, cfg, axis=axis, half_length=HALF_LENGTH)
+    unit = np.eye(3)[axis]
+    com = np.array(tr.com[k]) + e * unit
+    vel = np.array(tr.com_velocity[k]) + ed * unit
+    soles = {hold.foot: np.array(prev.position), stance.foot: np.array(stance.position)}
     if lift_width is not None:
-        adj.landed(prev, stance.position[1] + hold.foot.sign * lift_width)
-    adj.update(t, k, com, vel, _phases(hold, stance, t), sole_y)
+        adj.landed(prev, np.array([0.0, stance.position[1] + hold.foot.sign * lift_width, 0.0]))
+    adj.update(t, k, com, vel, _phases(hold, stance, t), soles)
     return adj, hold, t
 
 
@@ -191,13 +196,44 @@ def test_com_reference_offset_is_smooth(flat_plan: Plan) -> None:
     t = tr.t
     off = np.array([adj.com_offset(float(s)) for s in t])
     assert np.max(np.abs(np.diff(off[:, 0]))) < 5e-3 * 0.15 / 0.15  # < 5 mm per ms for a ~0.1 m move
-    assert off[-1, 0] == pytest.approx(adj.replans[-1].new_y - adj.replans[-1].planned_y)
+    assert off[-1, 0] == pytest.approx(adj.replans[-1].new - adj.replans[-1].planned)
     assert np.allclose(np.gradient(off[:, 0], tr.dt), off[:, 1], atol=2e-2)
+
+
+def test_sagittal_replan_restores_the_next_apex_velocity(flat_plan: Plan) -> None:
+    """A forward push: open loop, the foothold moved forward brings the sagittal velocity deviation
+    (the next apex velocity's error) to ~0 at the step's apex, where the planned foothold leaves
+    it; only x moves, and the replan says so.
+    """
+    e, ed = 0.002, 0.05
+    adj, hold, t = _replan_once(flat_plan, 3, e, ed, axis=SAGITTAL)
+    target = adj.target(hold)
+    shift = target[0] - hold.position[0]
+    assert shift > 0.02  # pushed forward, stepped forward
+    assert target[1:] == hold.position[1:]
+    assert len(adj.replans) == 1 and adj.replans[0].axis == "x" and not adj.replans[0].clamped
+    kept = _apex_velocity_deviation(flat_plan, 3, t, e, ed, 0.0)
+    fixed = _apex_velocity_deviation(flat_plan, 3, t, e, ed, shift)
+    assert abs(kept) > 0.05
+    assert abs(fixed) < 0.01 * abs(kept)
+    back, _, _ = _replan_once(flat_plan, 3, -e, -ed, axis=SAGITTAL)
+    assert back.target(hold)[0] - hold.position[0] == pytest.approx(-shift, rel=1e-9)  # linear: symmetric
+
+
+def test_sagittal_moves_are_bounded_by_their_own_largest_shift(flat_plan: Plan) -> None:
+    cfg = StepAdjustConfig(sagittal_max_shift=0.05, cop_fraction=0.0)
+    adj, hold, _ = _replan_once(flat_plan, 3, 0.0, 0.6, axis=SAGITTAL, config=cfg)
+    assert adj.target(hold)[0] - hold.position[0] == pytest.approx(0.05)
+    assert adj.replans[-1].clamped
+    with pytest.raises(ValueError, match="half length"):
+        StepAdjuster(flat_plan, 1.0, 0.0, 0.0, HALF_WIDTH, axis=SAGITTAL)
 
 
 def test_gain_bounds_are_checked() -> None:
     with pytest.raises(ValueError, match="lateral_replan"):
         WBCConfig(lateral_replan=2.5)
+    with pytest.raises(ValueError, match="sagittal_replan"):
+        WBCConfig(sagittal_replan=-0.1)
     with pytest.raises(ValueError, match="foot_gap"):
         StepAdjustConfig(foot_gap=-0.01)
 
@@ -226,4 +262,62 @@ def test_replanning_survives_a_lateral_push_that_the_clock_does_not() -> None:
     assert replanned.metrics.foothold_shift_max is not None and replanned.metrics.foothold_shift_max > 0.05
     assert replanned.metrics.landing_error_max is not None and replanned.metrics.landing_error_max < 0.03
     moved = [r for r in replanned.events.replans if r.step == PUSH.step + 1]
-    assert moved and moved[-1].new_y > moved[-1].planned_y  # pushed to +y, stepped to +y
+    assert moved and moved[-1].axis == "y" and moved[-1].new > moved[-1].planned  # pushed to +y, stepped to +y
+
+
+def test_a_sagittal_move_keeps_the_sole_flush_on_its_board() -> None:
+    """On 0.35 m boards with rises of up to 3 cm, a foothold may move only as far as heel, centre
+    and toe stay on its board's plane: about 0.175 - 0.12 m each way where the neighbour is higher
+    or lower, the whole ``reach`` where it is coplanar (flat).
+    """
+    from controllers.step_adjust import FLUSH, _x_range
+
+    overrides = {"step_length": "0.35", "max_rise": "0.03", "com_height": "0.95", "n_steps": "8"}
+    plan = planner.plan(build_preset("inclined", seed=1, overrides=overrides))
+    widths = []
+    for hold in plan.footholds:
+        if hold.step is None or hold.step == 0:
+            continue
+        lo, hi = _x_range(plan, hold, HALF_LENGTH, 0.1)
+        x, y = hold.position[0], hold.position[1]
+        assert lo <= x <= hi and hi - x <= 0.1 + 1e-12 and x - lo <= 0.1 + 1e-12
+        board = plan.terrain.boards[plan.terrain.board_index(x, y)]
+        for xc in (lo, hi):
+            xs = np.array([xc - HALF_LENGTH, xc, xc + HALF_LENGTH])
+            assert np.all(np.abs(plan.terrain.height(xs, np.full(3, y)) - board.plane_height(xs, y)) <= FLUSH)
+        widths.append(hi - lo)
+    assert min(widths) < 0.12  # some boards stop the move at a riser
+    flat = planner.plan(build_preset("flat", overrides={"n_steps": "6"}))
+    hold = next(f for f in flat.footholds if f.step == 3)
+    lo, hi = _x_range(flat, hold, HALF_LENGTH, 0.1)
+    assert lo == pytest.approx(hold.position[0] - 0.1) and hi == pytest.approx(hold.position[0] + 0.1)
+
+
+SAGITTAL_PUSH = PushSpec((0.3, 0.0), step=2, fraction=0.125)
+
+
+@pytest.mark.slow
+def test_sagittal_replanning_survives_a_forward_push_on_the_slope_that_the_clock_does_not() -> None:
+    """slope, Δv_x = +0.3 m/s at 12.5 % of step 2's single support: by the clock the walk falls
+    (measured: t = 4.19 s, 6 of 10 steps); with the sagittal footholds replanned every step is
+    walked, each foothold moved at most ``sagittal_max_shift``, and lands where it was sent.
+    """
+
+    def walk(gain: float):
+        return run_episode(
+            EpisodeConfig(
+                preset="slope",
+                perturbations=Perturbations(pushes=(SAGITTAL_PUSH,)),
+                controller=WBCConfig(sagittal_replan=gain),
+            )
+        )
+
+    played = walk(0.0)
+    assert not played.survived
+    replanned = walk(1.0)
+    assert replanned.survived, replanned.failure
+    moves = replanned.events.replans
+    assert moves and {r.axis for r in moves} == {"x"}
+    limit = StepAdjustConfig().sagittal_max_shift
+    assert max(abs(r.new - r.planned) for r in moves) <= limit + 1e-9
+    assert replanned.metrics.landing_error_max is not None and replanned.metrics.landing_error_max < 0.01
