@@ -20,6 +20,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from controllers.clock import ClockConfig, PlanClock
 from controllers.contacts import (
     CONTACT_VARIABLES,
     CORNERS,
@@ -55,6 +56,7 @@ FREE_QPOS = 7  # qpos entries of the floating base (position + quaternion)
 WRENCH = 6  # rows of a 6-D sole task / constraint
 NV_CONTACT = CONTACT_VARIABLES  # contact variables per foot
 _TASK_ROWS_FIXED = 9  # CoM (3) + angular momentum (3) + torso orientation (3)
+MAX_RETIME = 50.0  # 1/s, WBCConfig.retime's largest value (a 20 ms time constant)
 MAX_REPLAN_GAIN = 2.0  # WBCConfig.lateral_replan's and sagittal_replan's largest (twice the Eq. 18 correction)
 _FD_MAX_DT = 5e-3  # s, longest tick gap over which Jacobians are finite-differenced
 _TORQUE_TOLERANCE = 1e-3  # share of the torque range a solution may exceed before it is rejected
@@ -198,6 +200,10 @@ class WBCConfig:
             sagittal deviation: the next apex velocity restored after a push), in [0, 2]; 0 (the
             default) plays the plan's sagittal footholds.
         step_adjust: the replanning's other settings.
+        retime: gain k of the plan's clock re-timed from the measured sagittal CoM
+            (:mod:`controllers.clock`), in [1/s], in [0, 50]; 0 (the default) plays the plan by the
+            simulation clock.
+        clock: the re-timed clock's other settings.
         qp_fallback: 0 (the default): a failed OSQP solve fails the tick (the policy holds the last
             torques). 1: it is solved again by :mod:`controllers.qp_fallback`, exactly (DAQP) and,
             if infeasible, with the stance soles' no-acceleration rows relaxed (slack costed
@@ -228,6 +234,8 @@ class WBCConfig:
     lateral_replan: float = 0.0
     sagittal_replan: float = 0.0
     step_adjust: StepAdjustConfig = field(default_factory=StepAdjustConfig)
+    retime: float = 0.0
+    clock: ClockConfig = field(default_factory=ClockConfig)
     qp_fallback: int = 0
     fallback: FallbackConfig = field(default_factory=FallbackConfig)
     refresh_kinematics: bool = True
@@ -260,6 +268,16 @@ class WBCConfig:
                     f"WBCConfig.{name} must be in [0, {MAX_REPLAN_GAIN:g}], got {gain!r}; "
                     "hint: 0 plays the plan's footholds, 1 is the full Eq. 18 correction"
                 )
+        if not (math.isfinite(self.retime) and 0.0 <= self.retime <= MAX_RETIME):
+            raise ValueError(
+                f"WBCConfig.retime must be in [0, {MAX_RETIME:g}] 1/s, got {self.retime!r}; "
+                "hint: 0 plays the plan by the clock, 5 re-times it with a 0.2 s time constant"
+            )
+        if self.retime > 0 and self.sagittal_replan > 0:
+            raise ValueError(
+                "WBCConfig: retime and sagittal_replan cannot both be on (measured on slope: with both at their "
+                "tested values the walk fails before any push); hint: use one of them"
+            )
         if isinstance(self.qp_fallback, bool) or self.qp_fallback not in (0, 1):
             raise ValueError(
                 f"WBCConfig.qp_fallback must be 0 or 1, got {self.qp_fallback!r}; "
@@ -305,7 +323,7 @@ class TickResult:
     """What one ``compute`` produced.
 
     Attributes:
-        time: plan time of the tick, in [s].
+        time: simulation time of the tick, in [s] (the plan's time too, unless re-timed).
         torque: (nu,) values for ``data.ctrl`` (actuator order), in [N m] for gear 1.
         mode: ``"ok"``, ``"hold"`` or ``"safe"`` (see :mod:`controllers.policy`).
         qp: the solve's statistics.
@@ -324,6 +342,8 @@ class TickResult:
             used, in [N] (0 without ``friction_hard``).
         foothold_targets: per side, where the controller sends (or holds) that foot's current
             foothold, in [m]; ``None``: the plan's footholds (no replanning).
+        plan_time: the re-timed plan time τ the references were read at (:mod:`controllers.clock`),
+            in [s]; ``None``: the simulation time ``time``.
     """
 
     time: float
@@ -339,6 +359,7 @@ class TickResult:
     tick_time: float
     friction_slack: float = 0.0
     foothold_targets: Mapping[Side, tuple[float, float, float]] | None = None
+    plan_time: float | None = None
 
 
 def chain_mask(model: mujoco.MjModel) -> NDArray[np.bool_]:
@@ -486,6 +507,8 @@ class WholeBodyController:
             if gain > 0
         )
         """The foothold replanning, one :class:`~controllers.step_adjust.StepAdjuster` per axis it is on."""
+        self.clock = PlanClock(plan, self.config.retime, self.config.clock) if self.config.retime > 0 else None
+        """The plan's clock re-timed from the measured CoM (:mod:`controllers.clock`), or ``None``."""
         self._touchdowns_seen = 0
         self._phases: Mapping[Side, FootPhase] | None = None
         self.policy = FailurePolicy(self.config.policy, self.robot.actuators.tau_min, self.robot.actuators.tau_max)
@@ -501,6 +524,8 @@ class WholeBodyController:
         if (self.qp.n, self.qp.m) != (self.n, self.m):
             raise InvalidPlan(f"injected solver has size {(self.qp.n, self.qp.m)}, expected {(self.n, self.m)}")
         self._prev_t: float | None = None
+        self._t_sim = 0.0
+        self._rate = 1.0  # dτ/dt of the re-timed clock (exactly 1 without it: the references unscaled)
 
     # ------------------------------------------------------------------ set-up
 
@@ -753,7 +778,19 @@ class WholeBodyController:
         started = time.perf_counter()
         if self.config.refresh_kinematics:
             mujoco.mj_forward(self.model, data)
-        t = float(data.time)
+        self._t_sim = float(data.time)
+        if self.clock is not None:
+            root = self.robot.root_body
+            mujoco.mj_subtreeVel(self.model, data)  # the CoM velocity, before the task Jacobians exist
+            x, xd = float(data.subtree_com[root][0]), float(data.subtree_linvel[root][0])
+            for adj in self.adjusters:  # against the reference the CoM task tracks: translated sagittally
+                if adj.axis == SAGITTAL:
+                    offset = adj.com_offset(self.clock.tau)
+                    x, xd = x - offset[0], xd - offset[1]
+            t = self.clock.update(self._t_sim, x, xd)
+            self._rate = self.clock.rate
+        else:
+            t = self._t_sim
         k = self.ref.index(t)
         q_j = data.qpos[FREE_QPOS:]
         qd_j = data.qvel[FREE_DOFS:]
@@ -819,11 +856,12 @@ class WholeBodyController:
             mujoco.mj_jacDot(m, data, self._jd_p[i], self._jd_r[i], data.site_xpos[site], self._bodies[i])
         tqd = T @ qd  # task velocities: c_dot, L, omega_torso, sole twists, joint velocities
         feet_jdot_qd = self._Jd @ qd
-        dt_fd = t - self._prev_t if self._prev_t is not None else 0.0
+        t_fd = self._t_sim  # the Jacobians' finite differences are in simulation time
+        dt_fd = t_fd - self._prev_t if self._prev_t is not None else 0.0
         ch_dot_qd = (
             jacobian_rate_product(T[0:6], self._prev_ch, qd, dt_fd) if 0.0 < dt_fd <= _FD_MAX_DT else self._zero6
         )
-        self._prev_t = t
+        self._prev_t = t_fd
         self._prev_ch[:] = T[0:6]
         # CoM, angular momentum, torso
         g = cfg.com_gains
@@ -836,8 +874,8 @@ class WholeBodyController:
                 e, ed, edd = adj.com_offset(t)
                 b[adj.axis] += edd + g.kp * e + g.kd * ed
         b[3:6] = (
-            ref.angular_momentum_rate[k]
-            + cfg.angular_momentum_damping * (ref.angular_momentum[k] - tqd[3:6])
+            ref.angular_momentum_rate[k] * self._rate**2
+            + cfg.angular_momentum_damping * (ref.angular_momentum[k] * self._rate - tqd[3:6])
             - ch_dot_qd[3:6]
         )
         g = cfg.torso_gains
@@ -890,9 +928,9 @@ class WholeBodyController:
         # posture
         g = cfg.posture_gains
         b[self._k_post] = (
-            ref.joint_acceleration[k]
+            ref.joint_acceleration[k] * self._rate**2
             + g.kp * (ref.joint_position[k] - data.qpos[FREE_QPOS:])
-            + g.kd * (ref.joint_velocity[k] - tqd[self._k_post])
+            + g.kd * (ref.joint_velocity[k] * self._rate - tqd[self._k_post])
         )
         # cost: P_aa = Tᵀ W T + w_qdd I, q_a = -Tᵀ W b
         wt = self._w[:, None] * T
@@ -969,17 +1007,17 @@ class WholeBodyController:
             out[3:] = g.kp * orientation_error(r_ref, r_site) - g.kd * twist[3:]
             return out
         out[:3] = (
-            ref.sole_acceleration[i][k]
+            ref.sole_acceleration[i][k] * self._rate**2
             + g.kp * (ref.sole_position[i][k] - p)
-            + g.kd * (ref.sole_velocity[i][k] - twist[:3])
+            + g.kd * (ref.sole_velocity[i][k] * self._rate - twist[:3])
         )
         for adj in self.adjusters:
             dp, dv, da = adj.swing_offset(phase.foothold, t)
-            out[:3] += da + g.kp * dp + g.kd * dv
+            out[:3] += da * self._rate**2 + g.kp * dp + g.kd * dv * self._rate
         out[3:] = (
-            ref.sole_angular_acceleration[i][k]
+            ref.sole_angular_acceleration[i][k] * self._rate**2
             + g.kp * orientation_error(ref.sole_rotation[i][k], r_site)
-            + g.kd * (ref.sole_angular_velocity[i][k] - twist[3:])
+            + g.kd * (ref.sole_angular_velocity[i][k] * self._rate - twist[3:])
         )
         return out
 
@@ -1043,7 +1081,7 @@ class WholeBodyController:
             qdd = np.zeros(self._nv)
             f_map, c_map, m_map = self._zero_forces, self._zero_corners, self._nan_margin
         return TickResult(
-            time=t,
+            time=self._t_sim if self.clock is not None else t,
             torque=ctrl,
             mode=mode,
             qp=stats,
@@ -1056,6 +1094,7 @@ class WholeBodyController:
             tick_time=time.perf_counter() - started,
             friction_slack=max(slack, 0.0),
             foothold_targets=self._targets(),
+            plan_time=t if self.clock is not None else None,
         )
 
     def _com_reference(self, t: float, k: int) -> FloatArray:

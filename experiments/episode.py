@@ -326,7 +326,8 @@ class Episode:
             for s, i in self._sites.items()
         }
         targets = tick.foothold_targets if tick is not None else None
-        return m, self.detector.update(float(data.time), m, soles, bottoms, targets)
+        plan_time = tick.plan_time if tick is not None else None
+        return m, self.detector.update(float(data.time), m, soles, bottoms, targets, plan_time)
 
     def fallen(self) -> Failure | None:
         """Why the robot counts as fallen now, or ``None``."""

@@ -2,7 +2,9 @@
 
 The log is a mapping of arrays sampled every control tick (see :mod:`experiments.walklog`):
 
-* ``t`` (n,); ``com_plan``, ``com_sim`` (n, 3), m; ``com_reference`` (n, 3), m, the CoM reference
+* ``t`` (n,) s, the simulation time; ``plan_time`` (n,) s, the plan time the references were read
+  at (``t`` unless the clock is re-timed, :mod:`controllers.clock`; the ``*_plan`` channels are
+  the plan there); ``com_plan``, ``com_sim`` (n, 3), m; ``com_reference`` (n, 3), m, the CoM reference
   the controller tracked (the plan's, laterally translated where the replanning of
   :mod:`controllers.step_adjust` moved footholds; logs without it are read as ``com_plan``);
 * per side ``s`` in ``left``/``right``: ``{s}_loaded`` (n,) bool (MuJoCo normal force above the

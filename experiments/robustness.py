@@ -10,7 +10,9 @@ Each family (:data:`FAMILIES`) is one ``experiments.sweep`` grid per preset, in
 is in the same grid):
 
 * ``push_sagittal`` / ``push_lateral``: dv = +-0.15, +-0.3 m/s forward / sideways, at 4 phases
-  (1/8, 3/8, 5/8, 7/8) of the single support of step ``DEFAULT_PUSH_STEP``; the lateral pushes
+  (1/8, 3/8, 5/8, 7/8) of the single support of step ``DEFAULT_PUSH_STEP``; the sagittal pushes
+  twice, with the plan played by the simulation clock (``controller.retime`` 0) and with its clock
+  re-timed from the measured CoM (``RETIME``, :mod:`controllers.clock`); the lateral pushes
   twice, with the plan played by the clock (``controller.lateral_replan`` 0, today's controller)
   and with the lateral footholds replanned from the measured state (1, ``controllers.step_adjust``),
   in one grid, published as one row per controller (the family's ``compare`` axis) so that the two
@@ -61,6 +63,7 @@ from sim.perturb import PUSH_DURATION
 NOISY_SEEDS = 3
 PHASES = "0.125,0.375,0.625,0.875"
 SOFT_TOUCHDOWN = 0.25  # m/s, the swing's downward speed at landing compared on noisy terrain
+RETIME = 2.0  # 1/s, the re-timed plan clock's gain compared on sagittal pushes (controllers.clock)
 BEGIN = "<!-- robustness:begin -->"
 END = "<!-- robustness:end -->"
 
@@ -82,7 +85,12 @@ class Family:
 
 
 FAMILIES = (
-    Family("push_sagittal", (("push_dvx=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}"),), what="pushes forward/back"),
+    Family(
+        "push_sagittal",
+        (("push_dvx=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}", f"controller.retime=0,{RETIME:g}"),),
+        what="pushes forward/back",
+        compare="controller.retime",
+    ),
     Family(
         "push_lateral",
         (("push_dvy=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}", "controller.lateral_replan=0,1"),),
@@ -259,6 +267,8 @@ def document(
         "land at rest (today's default, the baseline for closing the loop), except in the rows that name a "
         "compared setting, each in the same grid as its `0` row beside it: `controller.lateral_replan 1`, the "
         "lateral footholds replanned from the measured CoM state (`controllers.step_adjust`, opt-in); "
+        f"`controller.retime {RETIME:g}`, the plan's clock re-timed from the measured sagittal CoM "
+        "(`controllers.clock`, opt-in); "
         f"`swing.touchdown_speed {SOFT_TOUCHDOWN:g}`, swings that reach their planned landing descending at "
         f"{SOFT_TOUCHDOWN:g} m/s and keep descending at that speed until contact (opt-in).",
         "",

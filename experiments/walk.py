@@ -47,7 +47,7 @@ from typing import Any
 import mujoco
 
 import planner
-from controllers.wbc import MAX_REPLAN_GAIN, WBCConfig
+from controllers.wbc import MAX_REPLAN_GAIN, MAX_RETIME, WBCConfig
 from experiments.config import TAIL, EpisodeConfig, Resolved, WalkConfig
 from experiments.episode import EpisodeResult, Observer, Prepared, mujoco_options, prepare, run_prepared
 from experiments.errors import ConfigError, ExperimentError
@@ -303,6 +303,14 @@ def build_parser() -> argparse.ArgumentParser:
         f"push): 0 off, 1 the full correction, at most {MAX_REPLAN_GAIN:g}",
     )
     p.add_argument(
+        "--retime",
+        type=float,
+        default=0.0,
+        metavar="K",
+        help="re-time the plan's clock from the measured sagittal CoM (controllers.clock), gain in 1/s: 0 off "
+        "(the simulation clock), e.g. 5",
+    )
+    p.add_argument(
         "--qp-fallback",
         action="store_true",
         help="solve a failed QP tick again (controllers.qp_fallback: DAQP exactly, then with the stance rows "
@@ -404,9 +412,15 @@ def controller_from_args(args: argparse.Namespace) -> WBCConfig:
                 "the full Eq. 18 correction, 0 plays the plan's footholds"
             )
         gains[name] = float(gain)
+    retime = float(getattr(args, "retime", 0.0))
+    if not (math.isfinite(retime) and 0.0 <= retime <= MAX_RETIME):
+        raise ConfigError(
+            f"--retime: expected a gain in [0, {MAX_RETIME:g}] 1/s, got {retime!r}; hint: 0 is off, 5 re-times"
+        )
     return WBCConfig(
         lateral_replan=gains["lateral_replan"],
         sagittal_replan=gains["sagittal_replan"],
+        retime=retime,
         qp_fallback=int(getattr(args, "qp_fallback", False)),
     )
 

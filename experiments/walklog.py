@@ -73,6 +73,7 @@ class TickLog:
 
         self.arrays: dict[str, np.ndarray] = {
             "t": f(),
+            "plan_time": f(),
             "com_plan": f(3),
             "com_reference": f(3),
             "com_sim": f(3),
@@ -119,8 +120,10 @@ class TickLog:
         a = self.arrays
         tr = self.plan.trajectory
         assert tr is not None
-        j = min(round(tick.time / tr.dt), len(tr.t) - 1)
+        plan_time = tick.time if tick.plan_time is None else tick.plan_time
+        j = min(round(plan_time / tr.dt), len(tr.t) - 1)
         a["t"][i] = tick.time
+        a["plan_time"][i] = plan_time
         a["com_plan"][i] = tr.com[j]
         a["com_reference"][i] = tick.com_reference if np.isfinite(tick.com_reference).all() else tr.com[j]
         a["com_velocity_plan"][i] = tr.com_velocity[j]
@@ -242,14 +245,19 @@ class EventDetector:
         sole_pos: dict[Side, FloatArray],
         sole_bottom: dict[Side, float] | None = None,
         targets: Mapping[Side, tuple[float, float, float]] | None = None,
+        plan_time: float | None = None,
     ) -> list[str]:
-        """Process one sample; returns short descriptions of new events (for the event log).
+        """Process one sample at simulation time ``t``; returns short descriptions of new events
+        (for the event log).
 
         ``sole_pos``: per side the sole site's position; ``sole_bottom``: per side the height of
         the sole's lowest corner point (default: the site's height, right for a flat sole);
-        ``targets``: per side where the controller sends that foot's foothold (default: the plan's).
+        ``targets``: per side where the controller sends that foot's foothold (default: the plan's);
+        ``plan_time``: the plan time the controller is at, when it re-times the plan
+        (:mod:`controllers.clock`; default ``t``), against which planned lift-offs are compared.
         """
         bottom = sole_bottom if sole_bottom is not None else {s: float(sole_pos[s][2]) for s in Side}
+        now = t if plan_time is None else plan_time
         out = []
         plan = self.plan
         for s in Side:
@@ -258,7 +266,7 @@ class EventDetector:
             foot = m.feet[s]
             if not foot.loaded and k + 1 < len(holds):
                 lift = plan.footholds[holds[k]].lift_time
-                if lift is not None and t > lift and bottom[s] > self._stood[s] + LIFT_HEIGHT:
+                if lift is not None and now > lift and bottom[s] > self._stood[s] + LIFT_HEIGHT:
                     self._airborne[s] = True
             if foot.loaded and self._airborne[s] and k + 1 < len(holds):
                 hold_index = holds[k + 1]
