@@ -17,7 +17,8 @@ is in the same grid):
   and with the lateral footholds replanned from the measured state (1, ``controllers.step_adjust``),
   in one grid, published as one row per controller (the family's ``compare`` axis) so that the two
   stand side by side;
-* ``friction``: mu = 0.3, 0.4, 0.5, 0.7 (and the presets' 1.0 as the baseline);
+* ``friction``: mu = 0.3, 0.4, 0.5, 0.7 (and the presets' 1.0 as the baseline), with a failed QP
+  tick held (``controller.qp_fallback`` 0) and solved again (1, :mod:`controllers.qp_fallback`);
 * ``friction_soft``: the same with the whole-body QP's soft friction pyramid
   (``controller.friction_hard`` 0.85, ``controller.friction_slack_weight`` 0.1; opt-in, the
   baseline is the default controller);
@@ -97,7 +98,12 @@ FAMILIES = (
         what="pushes sideways",
         compare="controller.lateral_replan",
     ),
-    Family("friction", (("friction=0.3,0.4,0.5,0.7",),), what="terrain friction"),
+    Family(
+        "friction",
+        (("friction=0.3,0.4,0.5,0.7", "controller.qp_fallback=0,1"),),
+        what="terrain friction",
+        compare="controller.qp_fallback",
+    ),
     Family(
         "friction_soft",
         (("friction=0.3,0.4,0.5,0.7", "controller.friction_hard=0.85", "controller.friction_slack_weight=0.1"),),
@@ -269,6 +275,8 @@ def document(
         "lateral footholds replanned from the measured CoM state (`controllers.step_adjust`, opt-in); "
         f"`controller.retime {RETIME:g}`, the plan's clock re-timed from the measured sagittal CoM "
         "(`controllers.clock`, opt-in); "
+        "`controller.qp_fallback 1`, a failed QP tick solved again by DAQP, exactly or with the stance rows "
+        "relaxed (`controllers.qp_fallback`, opt-in); "
         f"`swing.touchdown_speed {SOFT_TOUCHDOWN:g}`, swings that reach their planned landing descending at "
         f"{SOFT_TOUCHDOWN:g} m/s and keep descending at that speed until contact (opt-in).",
         "",
