@@ -15,11 +15,16 @@ Here plan time τ is a state of the controller. Each tick it advances by
 with x, ẋ the measured sagittal CoM and its velocity and x*, ẋ* the plan's. Where the plan
 moves (ẋ* >= v_min), d/dt x*(τ) = ẋ*(τ) τ̇ = ẋ + k (x - x*(τ)): the reference's sagittal
 position follows the measured one with time constant 1/k and no steady lag. The CoM task then
-tracks the phase curve's velocity *at the CoM's position* (ẋ*(x), phase-space tracking), and the
+tracks the plan's sagittal velocity at τ, which is the phase curve's velocity at the CoM's
+position ẋ*(x) up to that lag (phase-space tracking; within the rate bounds), and the
 contact schedule, the swing feet and the posture follow the CoM's progress (their reference
 rates are scaled by τ̇). The rate bounds keep the schedule moving: a CoM that stalls slows the
-plan to ``rate_min``, not to a stop, and a fast one cannot skip it. At k = 0
-(``WBCConfig.retime`` 0, the default) τ is the simulation time.
+plan to ``rate_min``, not to a stop, and a fast one cannot skip it. With ``WBCConfig.retime`` 0
+(the default) the controller has no clock and τ is the simulation time.
+
+Known gaps (measured behaviour is with them): the CoM's lateral and vertical references and the
+lateral replanning's CoM offset are read at τ but their rates are not scaled by τ̇; a late swing's
+descent and the schedule's ``early_window`` and ``late_timeout`` run in plan time.
 """
 
 from __future__ import annotations

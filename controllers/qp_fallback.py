@@ -14,7 +14,7 @@ Two stages, tried in order on the *same* assembled problem
 2. **Relaxed.** When DAQP finds the problem infeasible, the lowest-priority hard rows give way:
    the stance soles' "does not accelerate" rows (3. in :class:`controllers.wbc.WholeBodyController`),
    which are a demand of the controller, not physics (a foot whose contact cannot hold starts to
-   tip or lift). Each such row gets a slack e_r, J_s a - e = b, costed ``slack_weight`` e_r²
+   tip or lift). Each such row gets a slack e_r, J_s a - e = b, costed ½ ``slack_weight`` e_r²
    (per (m/s²)² or (rad/s²)²). Everything that is physics stays hard: the floating-base dynamics,
    the torque limits, unilateral corner forces and their friction pyramids. With the sole rows
    relaxed the problem is always feasible (a is then free to meet the dynamics and the torque

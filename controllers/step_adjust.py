@@ -50,10 +50,12 @@ while the swing is younger than ``freeze``, then held.
 planned apex velocity of Eq. 10's phase curve after a push: the sagittal deviation obeys the same
 linearised pendulum (Eq. 10 with the plan's height, as Eq. 13 laterally) and the ankle's
 authority d is ``cop_fraction`` of the sole's half *length*. The move is bounded by
-``sagittal_max_shift`` (the leg's reach is not re-checked: the offline IK is of the planned
-footholds) and keeps the sole flush on its foothold's board plane (heel, centre and toe: the
-terrain there is that plane, so it may move onto a coplanar neighbour but not over a riser),
-as the authors' successors re-place a foot when a push leaves the planned phase-space tube.
+``sagittal_max_shift`` from the planned foothold (the leg's reach is not re-checked: the offline IK
+is of the planned footholds) and a replanned foothold keeps the sole flush on its foothold's
+board plane (heel, centre and toe: the terrain there is that plane, so it may move onto a
+coplanar neighbour but not over a riser), as the authors' successors re-place a foot when a push
+leaves the planned phase-space tube. A foothold that is not replanned keeps the previous step's
+landed offset unchecked.
 """
 
 from __future__ import annotations
@@ -90,7 +92,8 @@ class StepAdjustConfig:
         period: time between replans of a swinging foot's foothold, in [s].
         freeze: fraction of the swing after which the foothold is held, in (0, 1].
         max_shift: largest lateral move of a foothold from the previous step's offset, in [m].
-        sagittal_max_shift: largest sagittal move of a foothold from the previous step's offset, in [m].
+        sagittal_max_shift: largest sagittal offset of a replanned foothold from the plan's, in [m]
+            (its admissible range is built around the planned x; module docstring).
         cop_fraction: the ankle's authority d as a fraction of the sole's half width (lateral) or
             half length (sagittal), in [0, 1].
         blend: shortest CoM reference blend between two steps' offsets, in [s].

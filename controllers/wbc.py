@@ -621,7 +621,8 @@ class WholeBodyController:
             self._A[self._r_slack[i], self._c_w[i]] = np.where(a_mask[self._r_slack[i], self._c_w[i]], bound_v, 0.0)
             self._l[self._r_slack[i]] = np.concatenate([np.zeros(CORNERS), np.full(CORNERS, -np.inf)])
             self._u[self._r_slack[i]] = np.concatenate([np.full(CORNERS, np.inf), np.zeros(CORNERS)])
-            self._P[self._c_s[i], self._c_s[i]] = self.config.friction_slack_weight
+            slack = np.arange(self._c_s[i].start, self._c_s[i].stop)
+            self._P[slack, slack] = self.config.friction_slack_weight  # the diagonal: one cost per slack
         self._tau_lo = robot.actuators.tau_min.copy()
         self._tau_hi = robot.actuators.tau_max.copy()
         # task rows: CoM 3 | angular momentum 3 | torso 3 | left sole 6 | right sole 6 | posture nj
@@ -815,7 +816,10 @@ class WholeBodyController:
         sol = self.qp.solve(self._P, self._qvec, self._A, self._l, self._u)
         fb = None
         if not sol.success and self._fallback is not None and sol.status != STATUS_NON_FINITE:
-            fb = self._fallback.solve(self._P, self._qvec, self._A, self._l, self._u, self._relaxable)
+            # exactly the data OSQP was given: P and A at their structural masks only
+            p_seen = np.where(self.p_mask, self._P, 0.0)
+            a_seen = np.where(self.a_mask, self._A, 0.0)
+            fb = self._fallback.solve(p_seen, self._qvec, a_seen, self._l, self._u, self._relaxable)
             sol = self._with_fallback(sol, fb)
         tau_j, reason = self._torques(sol, t)
         tau, mode = self.policy.apply(tau_j, q_j, qd_j, reason)
@@ -1025,7 +1029,7 @@ class WholeBodyController:
     def _with_fallback(sol: QPSolution, fb: FallbackResult) -> QPSolution:
         """OSQP's failed solution with the fallback's x when it found one, else with both reasons."""
         if fb.success:
-            return replace(sol, success=True, x=fb.x, y=None)
+            return replace(sol, status=f"{fb.stage} fallback ({sol.status})", success=True, x=fb.x, y=None)
         return replace(sol, status=f"{sol.status} (fallback: {fb.status})")
 
     def _torques(self, sol: QPSolution, t: float) -> tuple[FloatArray | None, TickFailure | None]:

@@ -398,10 +398,10 @@ def summary(metrics: Mapping[str, Any]) -> str:
 
 def controller_from_args(args: argparse.Namespace) -> WBCConfig:
     """The whole-body controller's settings of parsed arguments (the defaults but ``--lateral-replan``,
-    ``--sagittal-replan`` and ``--qp-fallback``).
+    ``--sagittal-replan``, ``--retime`` and ``--qp-fallback``).
 
     Raises:
-        experiments.errors.ConfigError: a replanning gain out of range.
+        experiments.errors.ConfigError: a gain out of range, or options that exclude each other.
     """
     gains: dict[str, float] = {}
     for name in ("lateral_replan", "sagittal_replan"):
@@ -417,12 +417,15 @@ def controller_from_args(args: argparse.Namespace) -> WBCConfig:
         raise ConfigError(
             f"--retime: expected a gain in [0, {MAX_RETIME:g}] 1/s, got {retime!r}; hint: 0 is off, 5 re-times"
         )
-    return WBCConfig(
-        lateral_replan=gains["lateral_replan"],
-        sagittal_replan=gains["sagittal_replan"],
-        retime=retime,
-        qp_fallback=int(getattr(args, "qp_fallback", False)),
-    )
+    try:
+        return WBCConfig(
+            lateral_replan=gains["lateral_replan"],
+            sagittal_replan=gains["sagittal_replan"],
+            retime=retime,
+            qp_fallback=int(getattr(args, "qp_fallback", False)),
+        )
+    except ValueError as exc:
+        raise ConfigError(f"controller options: {exc}") from None
 
 
 def config_from_args(args: argparse.Namespace) -> WalkConfig:

@@ -99,7 +99,7 @@ def test_a_failed_tick_takes_the_exact_solution_instead_of_holding() -> None:
     r, osqp_sol = out["fallback"], solvers["fallback"].last
     assert out["held"].mode == MODE_HOLD and not out["held"].qp.success
     assert r.mode == MODE_OK and r.qp.success and r.qp.fallback == STAGE_EXACT and r.qp.stance_slack == 0.0
-    assert r.qp.status == "maximum iterations reached"  # OSQP's own verdict stays in the record
+    assert r.qp.status == "exact fallback (maximum iterations reached)"  # OSQP's own verdict stays in the record
     # DAQP's forces agree with what OSQP (really solved underneath) found for the same tick
     assert osqp_sol is not None and osqp_sol.x is not None
     fb = ctl["fallback"]
@@ -139,3 +139,42 @@ def test_the_logged_stage_numbers_are_the_fallback_stages() -> None:
 
     assert FALLBACK_STAGES.index(STAGE_RELAXED) == LOG_STAGE_RELAXED
     assert FALLBACK_STAGES.index(STAGE_NONE) == 0
+
+
+def test_the_fallback_is_given_the_problem_osqp_solves_with_the_soft_friction_pyramid() -> None:
+    """P and A reach the fallback as OSQP reads them (their structural masks, nothing else): with
+    the soft pyramid's slack columns, one cost per slack (a diagonal), not a coupled block; and on
+    that tick DAQP's forces are OSQP's to its tolerances.
+    """
+    model = flat_model()
+    plan, jt = walkable_plan(), walkable_trajectory()
+    data = mujoco.MjData(model)
+    data.qpos[:] = jt.q[0]
+    mujoco.mj_forward(model, data)
+    wbc = WholeBodyController(model, plan, jt, WBCConfig(friction_hard=0.85, qp_fallback=1))
+    solver = wbc.qp = _FailingSolver(wbc, start=40)
+    assert wbc._fallback is not None
+    seen = []
+    real = wbc._fallback.solve
+
+    def spy(p, q, a, lower, upper, relaxable):
+        seen.append((p.copy(), a.copy()))
+        return real(p, q, a, lower, upper, relaxable)
+
+    wbc._fallback.solve = spy  # type: ignore[method-assign]
+    for _ in range(40):
+        r = wbc.compute(data)
+        data.ctrl[:] = r.torque
+        mujoco.mj_step(model, data)
+    assert r.qp.fallback == STAGE_EXACT and len(seen) == 1
+    p, a = seen[0]
+    assert not np.any(p[~wbc.p_mask]) and not np.any(a[~wbc.a_mask])
+    for c in wbc._c_s:
+        block = p[c, c]
+        assert np.count_nonzero(block) == block.shape[0]  # the diagonal only
+    np.testing.assert_array_equal(p[wbc.p_mask], wbc._P[wbc.p_mask])
+    osqp_sol = solver.last
+    assert osqp_sol is not None and osqp_sol.x is not None
+    for i, side in enumerate(Side):
+        osqp_force = (wbc._cur_corner_map[i] @ osqp_sol.x[wbc._c_w[i]]).reshape(4, 3) @ wbc._r_force[i].T
+        np.testing.assert_allclose(r.corner_forces[side], osqp_force, atol=FORCE_TOL)
