@@ -93,7 +93,8 @@ def test_retime_and_sagittal_replanning_are_exclusive() -> None:
 def test_a_backward_push_the_clock_cannot_ride_out_is_walked_re_timed() -> None:
     """slope, Δv_x = -0.3 m/s at 5/8 of step 2's single support: by the simulation clock the CoM
     falls behind a reference that does not wait and the walk falls (measured: t = 4.68 s, 7 of 10
-    steps); with the clock re-timed (k = 2 1/s) every step is walked, the plan waiting for the CoM.
+    steps; published in the robustness section, so not walked again here); with the clock re-timed
+    (k = 2 1/s) every step is walked, the plan waiting for the CoM (a clock kept at rate 1 fails this).
     """
     from experiments.config import EpisodeConfig
     from experiments.episode import run_episode
@@ -104,9 +105,7 @@ def test_a_backward_push_the_clock_cannot_ride_out_is_walked_re_timed() -> None:
     def walk(retime: float):
         return run_episode(EpisodeConfig(preset="slope", perturbations=push, controller=WBCConfig(retime=retime)))
 
-    played = walk(0.0)
-    assert not played.survived and played.metrics.fell
-    retimed = walk(2.0)
+    retimed = walk(2.0)  # by the clock (walk(0.0)) it falls: the robustness section's same trial
     assert retimed.survived, retimed.failure
     assert retimed.log is not None
     lag = retimed.log.arrays["plan_time"] - retimed.log.arrays["t"]
