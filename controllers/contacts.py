@@ -104,10 +104,11 @@ def shared_tangential_map(corners_sole: FloatArray) -> FloatArray:
 
 
 def edge_tangential_map(corners_sole: FloatArray, on: NDArray[np.bool_]) -> FloatArray:
-    """K_e (12 x 7) of a line contact: only the corners ``on`` the edge push; the shear F_t is
-    shared equally between them and the yaw moment M_z about the edge midpoint e in proportion to
-    each one's lever, t_i = F_t / 2 + M_z (z x (c_i - e)) / sum_j |c_j - e|^2; every corner's
-    normal force is still its own variable (the caller bounds the others' to zero).
+    """K_e (12 x 7) of a contact on some corners (a line contact: the two of an edge): only the
+    corners ``on`` push; the shear F_t is shared equally between the n of them and the yaw moment
+    M_z about their centroid e in proportion to each one's lever, t_i = F_t / n + M_z (z x (c_i - e))
+    / sum_j |c_j - e|^2 (a single corner has no lever: M_z acts on nothing); every corner's normal
+    force is still its own variable (the caller bounds the others' to zero).
     """
     c = np.asarray(corners_sole, dtype=float)
     on = np.asarray(on, dtype=bool)
@@ -120,8 +121,9 @@ def edge_tangential_map(corners_sole: FloatArray, on: NDArray[np.bool_]) -> Floa
         k[row + 2, i] = 1.0
         if on[i]:
             k[row, CORNERS] = k[row + 1, CORNERS + 1] = share
-            k[row, CORNERS + 2] = -rel[i, 1] / lever
-            k[row + 1, CORNERS + 2] = rel[i, 0] / lever
+            if lever > 0:
+                k[row, CORNERS + 2] = -rel[i, 1] / lever
+                k[row + 1, CORNERS + 2] = rel[i, 0] / lever
     return k
 
 
@@ -152,33 +154,41 @@ def pyramid_matrix(mu: float, facets: int = PYRAMID_ROWS) -> FloatArray:
 
 
 class ContactSensor:
-    """Which feet touch the ground, from MuJoCo's contact list.
+    """Which feet, and which of their corners, touch the ground, from MuJoCo's contact list.
 
-    A foot touches when one of its corner geoms is in an active contact (MuJoCo creates contacts
-    only for penetrating pairs, distance < margin = 0) with a geom that is not part of the robot.
-    Needs the collision stage of ``mj_forward`` (or ``mj_step1``), not the constraint forces.
+    A corner touches when its geom is in an active contact (MuJoCo creates contacts only for
+    penetrating pairs, distance < margin = 0) with a geom that is not part of the robot: a contact
+    switch per sole corner. A foot touches when one of its corners does. Needs the collision stage
+    of ``mj_forward`` (or ``mj_step1``), not the constraint forces.
     """
 
     def __init__(self, model: mujoco.MjModel, robot: RobotDescription):
         self._sides = list(Side)
         root = robot.root_body
         robot_bodies = {b for b in range(model.nbody) if b >= root and _in_subtree(model, b, root)}
-        self._side_of = {g: side for side in Side for g in robot.feet[side].geoms}
+        self._corner_of = {g: (side, c) for side in Side for c, g in enumerate(robot.feet[side].geoms)}
         self._robot = {g for g in range(model.ngeom) if int(model.geom_bodyid[g]) in robot_bodies}
+
+    def corners(self, data: mujoco.MjData) -> dict[Side, NDArray[np.bool_]]:
+        """Per side, (4,) whether each sole corner (``models.contract.CORNERS`` order) touches the
+        environment (class docstring).
+        """
+        out = {s: np.zeros(CORNERS, dtype=bool) for s in self._sides}
+        if data.ncon == 0:
+            return out
+        corner_of, robot = self._corner_of, self._robot
+        for g1, g2 in data.contact.geom.tolist():
+            if g1 in corner_of and g2 not in robot:
+                side, c = corner_of[g1]
+                out[side][c] = True
+            elif g2 in corner_of and g1 not in robot:
+                side, c = corner_of[g2]
+                out[side][c] = True
+        return out
 
     def touching(self, data: mujoco.MjData) -> dict[Side, bool]:
         """Per side, whether the foot touches the environment (class docstring)."""
-        out = dict.fromkeys(self._sides, False)
-        n = data.ncon
-        if n == 0:
-            return out
-        side_of, robot = self._side_of, self._robot
-        for g1, g2 in data.contact.geom.tolist():
-            if g1 in side_of and g2 not in robot:
-                out[side_of[g1]] = True
-            elif g2 in side_of and g1 not in robot:
-                out[side_of[g2]] = True
-        return out
+        return {s: bool(on.any()) for s, on in self.corners(data).items()}
 
 
 def _in_subtree(model: mujoco.MjModel, body: int, root: int) -> bool:

@@ -63,6 +63,11 @@ _TORQUE_TOLERANCE = 1e-3  # share of the torque range a solution may exceed befo
 _LOADED = 0.5  # share of min_normal_force above which a QP corner force counts as loaded
 _MOMENT_ARM = 0.1  # m, scale of the yaw-moment variable (about the sole half length)
 _STRUCTURAL = 1e-12  # |entry| below which a constant matrix entry is structurally zero
+# Corner sensing (WBCConfig.corner_sensing): the fewest touching corners a foot is restricted to; with
+# fewer it pushes on all four. Measured on flat, 10 mm of unknown terrain noise (correlation 0.05 m,
+# touchdown at 0.25 m/s): restricted down to a single corner, seeds 1 and 3 fell at steps 2 and 4;
+# down to two, both walked, with 2 and 0 slip events (8 and 3 without corner sensing).
+MIN_SENSED_CORNERS = 2
 
 
 REFERENCE_WEIGHT = 70.0 * 9.81  # [N] models/biped's weight, for which the weights below were chosen
@@ -79,6 +84,18 @@ class _RollMaps:
     cost: FloatArray  # (7, 7) its contact cost block
     mid: FloatArray  # (3,) the edge midpoint in the sole frame
     on: NDArray[np.bool_]  # (4,) corners on the edge
+
+
+@dataclass(frozen=True)
+class _SubsetMaps:
+    """A flat sole's contact on some of its corners (:meth:`WholeBodyController._prepare_subsets`)."""
+
+    corner_map: FloatArray  # (12, 7) K_e S_v: the shear and yaw shared by the corners on
+    friction: FloatArray  # (32, 7) its friction rows
+    wrench: FloatArray  # (6, 7) E_e S_v, the local wrench about the sole site
+    cost: FloatArray  # (7, 7) its contact cost block (tilting moment about the corners' centroid)
+    on: NDArray[np.bool_]  # (4,) the corners that push
+    pull: FloatArray  # (4,) each corner's normal-force pull, in multiples of the four-corner one (4/n or 0)
 
 
 @dataclass(frozen=True)
@@ -204,6 +221,15 @@ class WBCConfig:
             (:mod:`controllers.clock`), in [1/s], in [0, 50]; 0 (the default) plays the plan by the
             simulation clock.
         clock: the re-timed clock's other settings.
+        corner_sensing: 0 (the default): a flat stance foot's QP forces act at all four sole
+            corners. 1: in double support, only at the corners whose contact switches
+            (``ContactSensor.corners``) have closed within ``corner_release``, while at least
+            ``MIN_SENSED_CORNERS`` (2) have (all four otherwise, and always in single support):
+            a rigid four-corner sole on uneven ground stands on three corners, and a CoP the QP
+            places over the fourth tips it onto the other diagonal (the rocking and slipping of
+            the feet on bumps in double support, issue 12 §1).
+        corner_release: how long a corner counts as touching after its switch opens, in [s] (a
+            soft contact flickers while it carries load).
         qp_fallback: 0 (the default): a failed OSQP solve fails the tick (the policy holds the last
             torques). 1: it is solved again by :mod:`controllers.qp_fallback`, exactly (DAQP) and,
             if infeasible, with the stance soles' no-acceleration rows relaxed (slack costed
@@ -236,6 +262,8 @@ class WBCConfig:
     step_adjust: StepAdjustConfig = field(default_factory=StepAdjustConfig)
     retime: float = 0.0
     clock: ClockConfig = field(default_factory=ClockConfig)
+    corner_sensing: int = 0
+    corner_release: float = 0.005
     qp_fallback: int = 0
     fallback: FallbackConfig = field(default_factory=FallbackConfig)
     refresh_kinematics: bool = True
@@ -283,7 +311,18 @@ class WBCConfig:
                 f"WBCConfig.qp_fallback must be 0 or 1, got {self.qp_fallback!r}; "
                 "hint: 1 solves a failed tick again with DAQP, relaxing the stance rows if infeasible"
             )
-        for name in ("angular_momentum_damping", "stance_damping", "unload_time", "late_descent_speed"):
+        if isinstance(self.corner_sensing, bool) or self.corner_sensing not in (0, 1):
+            raise ValueError(
+                f"WBCConfig.corner_sensing must be 0 or 1, got {self.corner_sensing!r}; "
+                "hint: 1 puts a flat stance foot's QP forces on its touching corners only"
+            )
+        for name in (
+            "angular_momentum_damping",
+            "stance_damping",
+            "unload_time",
+            "late_descent_speed",
+            "corner_release",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"WBCConfig.{name} must be finite and >= 0, got {value!r}")
@@ -416,7 +455,14 @@ class WholeBodyController:
        friction_hard · mu;
     5. normal forces (4 per foot): f_min ≤ f_n,i ≤ f_max for a stance foot, f_n,i = 0 for a swing
        foot (with 4. this zeroes all its forces). The corner forces being unilateral keeps each
-       foot's CoP inside its sole; there is no separate CoP row.
+       foot's CoP inside its sole; there is no separate CoP row. With ``corner_sensing``, in
+       double support a flat stance foot whose contact switches report two or three corners
+       touching pushes on those only: the others' normal forces are bounded to 0 and the shear
+       and yaw moment are shared by the touching ones (:func:`controllers.contacts.edge_tangential_map`,
+       the same pattern), so its CoP stays over the ground it stands on. In single support the
+       stance foot keeps all four (measured on ``flat`` with 10 mm of unknown terrain noise:
+       restricted there too, the CoM error grew from 8 mm at 2.0 s to 0.27 m, a fall at step 6),
+       so at the other foot's lift-off it goes from its touching corners to all four in one tick.
 
     **When OSQP fails** (``qp_fallback`` 1): the same problem goes to
     :class:`~controllers.qp_fallback.QPFallback`: DAQP exactly, then, if it is infeasible, with the
@@ -526,6 +572,7 @@ class WholeBodyController:
         self._prev_t: float | None = None
         self._t_sim = 0.0
         self._rate = 1.0  # dτ/dt of the re-timed clock (exactly 1 without it: the references unscaled)
+        self._rate2 = 1.0  # its square, the scale of the references' accelerations
 
     # ------------------------------------------------------------------ set-up
 
@@ -649,15 +696,17 @@ class WholeBodyController:
         mode[:CORNERS] = np.array([1.0, -1.0, -1.0, 1.0]) / 2 * self._s_v[:CORNERS]
         base = np.diag(reg * self._s_v**2) + w.moment * (tilt.T @ tilt) + w.internal_force * np.outer(mode, mode)
         self._contact_p = base
-        self._prepare_rolling(pyramid, reg, a_mask)
-        self._w_normal = w.normal_force * self._s_v[0] ** 2  # per scaled unit^2
-        self._load = robot.total_mass
-        self._gravity = float(np.linalg.norm(robot.gravity))
-        self._unload_p = np.diag(np.full(NV_CONTACT, w.unload) * self._s_v**2)
         self._p_block = [
             np.ix_(np.arange(self._c_w[i].start, self._c_w[i].stop), np.arange(self._c_w[i].start, self._c_w[i].stop))
             for i in range(2)
         ]
+        self._prepare_rolling(pyramid, reg, a_mask)
+        self._subsets = self._prepare_subsets(pyramid, reg, a_mask) if self.config.corner_sensing else {}
+        self._corner_seen = np.full((2, CORNERS), -math.inf)  # sim time each corner's switch last closed
+        self._w_normal = w.normal_force * self._s_v[0] ** 2  # per scaled unit^2
+        self._load = robot.total_mass
+        self._gravity = float(np.linalg.norm(robot.gravity))
+        self._unload_p = np.diag(np.full(NV_CONTACT, w.unload) * self._s_v**2)
         # views of the task matrix that MuJoCo writes its Jacobians into (C-contiguous row blocks)
         T = self._T
         self._t_com, self._t_h, self._t_torso = T[0:3], T[3:6], T[6:9]
@@ -723,7 +772,53 @@ class WholeBodyController:
                 mid = sole.corners[on].mean(axis=0)
                 tilt = (wrench_matrix(np.eye(3), sole.corners - mid, np.eye(3)) @ k_e)[3:5]
                 p = np.diag(reg * self._s_v**2) + w.moment * (tilt.T @ tilt)
+                if np.any(np.abs(p[~self.p_mask[self._p_block[i]]]) > _STRUCTURAL):
+                    raise InvalidPlan("internal: a line contact's cost block leaves the QP's sparsity pattern")
                 self._roll[(i, int(mode))] = _RollMaps(k_e, np.where(mask, fric, 0.0), p, mid, on)
+
+    def _prepare_subsets(
+        self, pyramid: FloatArray, reg: FloatArray, a_mask: NDArray[np.bool_]
+    ) -> dict[tuple[int, int], _SubsetMaps]:
+        """Per foot and set of two or three corners (a 4-bit mask), the maps of a flat sole
+        pushing on those corners only (``WBCConfig.corner_sensing``): the shear and yaw moment
+        shared by them (:func:`controllers.contacts.edge_tangential_map`), its friction rows,
+        local wrench, and cost block (no internal mode; the tilting moment about the corners'
+        centroid). The friction rows and the cost block fit the flat foot's sparsity pattern
+        (checked: OSQP reads only the pattern's entries).
+        """
+        w = self.weights
+        out: dict[tuple[int, int], _SubsetMaps] = {}
+        g0 = np.eye(3)
+        for i, side in enumerate(SIDES):
+            corners = self.robot.feet[side].sole.corners
+            mask = a_mask[self._r_fric[i], self._c_w[i]]
+            for bits in range(1 << CORNERS):
+                on = np.array([bool(bits >> c & 1) for c in range(CORNERS)])
+                if not MIN_SENSED_CORNERS <= int(on.sum()) < CORNERS:
+                    continue
+                k_e = edge_tangential_map(corners, on) * self._s_v
+                fric = pyramid @ k_e
+                if np.any(np.abs(fric[~mask]) > _STRUCTURAL):
+                    raise InvalidPlan(
+                        "internal: a corner subset's friction rows leave the flat foot's sparsity pattern"
+                    )
+                mid = corners[on].mean(axis=0)
+                tilt = (wrench_matrix(g0, corners - mid, g0) @ k_e)[3:5]
+                cost = np.diag(reg * self._s_v**2) + w.moment * (tilt.T @ tilt)
+                wrench = wrench_matrix(g0, corners, g0) @ k_e
+                if np.any(np.abs(cost[~self.p_mask[self._p_block[i]]]) > _STRUCTURAL):
+                    raise InvalidPlan("internal: a corner subset's cost block leaves the QP's sparsity pattern")
+                pull = np.where(on, CORNERS / int(on.sum()), 0.0)
+                out[(i, bits)] = _SubsetMaps(k_e, np.where(mask, fric, 0.0), wrench, cost, on, pull)
+        return out
+
+    def _sensed_subset(self, i: int) -> _SubsetMaps | None:
+        """Foot i's corners that count as touching (``WBCConfig.corner_sensing``), or ``None``
+        for all four (all touching, or fewer than two).
+        """
+        on = self._t_sim - self._corner_seen[i] <= self.config.corner_release
+        bits = int(sum(1 << c for c in range(CORNERS) if on[c]))
+        return self._subsets.get((i, bits))
 
     def _foothold_modes(self, i: int) -> dict[int, tuple[int, int, int]]:
         """Per foothold of foot i (by id): (land sample, its mode, the last contact sample's mode)."""
@@ -790,12 +885,16 @@ class WholeBodyController:
                     x, xd = x - offset[0], xd - offset[1]
             t = self.clock.update(self._t_sim, x, xd)
             self._rate = self.clock.rate
+            self._rate2 = self._rate**2
         else:
             t = self._t_sim
         k = self.ref.index(t)
         q_j = data.qpos[FREE_QPOS:]
         qd_j = data.qvel[FREE_DOFS:]
-        touching = self.sensor.touching(data)
+        corners = self.sensor.corners(data)
+        touching = {s: bool(corners[s].any()) for s in SIDES}
+        for i, s in enumerate(SIDES):
+            self._corner_seen[i][corners[s]] = self._t_sim
         phases = self.schedule.update(t, touching, {s: data.site_xpos[self._sites[i]] for i, s in enumerate(SIDES)})
         self._phases = phases
         stance = MappingProxyType({s: phases[s].stance for s in SIDES})
@@ -878,7 +977,7 @@ class WholeBodyController:
                 e, ed, edd = adj.com_offset(t)
                 b[adj.axis] += edd + g.kp * e + g.kd * ed
         b[3:6] = (
-            ref.angular_momentum_rate[k] * self._rate**2
+            ref.angular_momentum_rate[k] * self._rate2
             + cfg.angular_momentum_damping * (ref.angular_momentum[k] * self._rate - tqd[3:6])
             - ch_dot_qd[3:6]
         )
@@ -907,18 +1006,27 @@ class WholeBodyController:
             rot6 = self._rot6[i]
             rot6[:3, :3] = r_force
             rot6[3:, 3:] = r_force
-            A[:nv, self._c_w[i]] = -(self._jt[i] @ (rot6 @ self._wrench_map[i]))
-            if self._cur_corner_map[i] is not self._corner_map[i]:  # back from a line contact
-                self._cur_corner_map[i] = self._corner_map[i]
-                self._A[self._r_fric[i], self._c_w[i]] = self._fric_flat[i]
+            # a flat sole: on all four corners, or (corner sensing, both feet in stance) on those touching
+            sub = self._sensed_subset(i) if self._subsets and n_stance == len(SIDES) else None
+            wrench, corner_map, friction = (
+                (self._wrench_map[i], self._corner_map[i], self._fric_flat[i])
+                if sub is None
+                else (sub.wrench, sub.corner_map, sub.friction)
+            )
+            A[:nv, self._c_w[i]] = -(self._jt[i] @ (rot6 @ wrench))
+            if self._cur_corner_map[i] is not corner_map:  # back from a line contact or another corner set
+                self._cur_corner_map[i] = corner_map
+                self._A[self._r_fric[i], self._c_w[i]] = friction
             if phase.stance:
                 lo[con] = -jdot_qd - cfg.stance_damping * tqd[rows_k]
                 up[con] = lo[con]
-                lo[nrm] = self._fn_lo
-                up[nrm] = self._fn_hi
+                lo[nrm] = self._fn_lo if sub is None else np.where(sub.on, self._fn_lo, 0.0)
+                up[nrm] = self._fn_hi if sub is None else np.where(sub.on, self._fn_hi, 0.0)
                 self._w[rows_k] = 0.0
                 b[rows_k] = 0.0
-                weights = self._unloading(self._contact_p, phase, t)
+                weights = self._unloading(self._contact_p if sub is None else sub.cost, phase, t)
+                pull = -share * self._w_normal
+                self._qvec[self._normals[i]] = pull if sub is None else pull * sub.pull
             else:
                 lo[con] = -np.inf
                 up[con] = np.inf
@@ -927,12 +1035,12 @@ class WholeBodyController:
                 self._w[rows_k] = self._w_swing
                 b[rows_k] = self._swing_reference(i, phase, k, t, data, tqd[rows_k]) - jdot_qd
                 weights = self._contact_p
+                self._qvec[self._normals[i]] = 0.0
             self._P[self._p_block[i]] = weights
-            self._qvec[self._normals[i]] = -share * self._w_normal if phase.stance else 0.0
         # posture
         g = cfg.posture_gains
         b[self._k_post] = (
-            ref.joint_acceleration[k] * self._rate**2
+            ref.joint_acceleration[k] * self._rate2
             + g.kp * (ref.joint_position[k] - data.qpos[FREE_QPOS:])
             + g.kd * (ref.joint_velocity[k] * self._rate - tqd[self._k_post])
         )
@@ -1011,15 +1119,15 @@ class WholeBodyController:
             out[3:] = g.kp * orientation_error(r_ref, r_site) - g.kd * twist[3:]
             return out
         out[:3] = (
-            ref.sole_acceleration[i][k] * self._rate**2
+            ref.sole_acceleration[i][k] * self._rate2
             + g.kp * (ref.sole_position[i][k] - p)
             + g.kd * (ref.sole_velocity[i][k] * self._rate - twist[:3])
         )
         for adj in self.adjusters:
             dp, dv, da = adj.swing_offset(phase.foothold, t)
-            out[:3] += da * self._rate**2 + g.kp * dp + g.kd * dv * self._rate
+            out[:3] += da * self._rate2 + g.kp * dp + g.kd * dv * self._rate
         out[3:] = (
-            ref.sole_angular_acceleration[i][k] * self._rate**2
+            ref.sole_angular_acceleration[i][k] * self._rate2
             + g.kp * orientation_error(ref.sole_rotation[i][k], r_site)
             + g.kd * (ref.sole_angular_velocity[i][k] * self._rate - twist[3:])
         )

@@ -26,9 +26,12 @@ is in the same grid):
   grids in one family);
 * ``sensor_noise``: sigma 0.5, 1, 2, 5 mrad (velocities 10x), over ``NOISY_SEEDS`` seeds;
 * ``delay``: 1, 2, 3 ticks;
-* ``terrain_noise``: 2, 5, 10 mm (correlation 0.1 m), over ``NOISY_SEEDS`` seeds, twice: with
-  swings that land at rest (``swing.touchdown_speed`` 0, today's plan) and descending at
-  ``SOFT_TOUCHDOWN`` (the controller continuing down at that speed until contact), one row each;
+* ``terrain_noise``: 5 and 10 mm (correlation ``TERRAIN_CORRELATION``, 0.05 m), over
+  ``TERRAIN_SEEDS`` (10) seeds, four times, one row each: with swings that land at rest
+  (``swing.touchdown_speed`` 0, today's plan) and descending at ``SOFT_TOUCHDOWN`` (the controller
+  continuing down at that speed until contact), each with a flat stance foot pushing on all four
+  sole corners (``controller.corner_sensing`` 0, today's controller) and, in double support, on the
+  corners that touch (1);
 * ``torque_scale``: actuator limits x 0.5, 0.7, 0.85.
 
 The deterministic families run one seed: on ``flat`` and ``slope`` the seed changes only the
@@ -38,6 +41,7 @@ noise streams, so more seeds would repeat the same walk bitwise.
 from __future__ import annotations
 
 import argparse
+import itertools
 import os
 import shlex
 import sys
@@ -52,7 +56,7 @@ from experiments.executors import EXECUTORS
 from experiments.exits import exit_for
 from experiments.sweep import run_sweep, write_summary
 from experiments.sweep_summary import summarise, value_key
-from experiments.trials import DEFAULT_PUSH_STEP, Axis, build_grid, nominal_value, parse_axis
+from experiments.trials import CONTROLLER_PREFIX, DEFAULT_PUSH_STEP, Axis, build_grid, nominal_value, parse_axis
 from models.errors import RobotError
 from models.robot import DEFAULT_ROBOT
 from planner import exitcodes
@@ -62,6 +66,8 @@ from planner.spec import parse_sets
 from sim.perturb import PUSH_DURATION
 
 NOISY_SEEDS = 3
+TERRAIN_SEEDS = 10  # issue 12's targets are over at least 10 seeds
+TERRAIN_CORRELATION = 0.05  # m, the terrain noise's smoothing length in issue 12's targets
 PHASES = "0.125,0.375,0.625,0.875"
 SOFT_TOUCHDOWN = 0.25  # m/s, the swing's downward speed at landing compared on noisy terrain
 RETIME = 2.0  # 1/s, the re-timed plan clock's gain compared on sagittal pushes (controllers.clock)
@@ -73,16 +79,24 @@ END = "<!-- robustness:end -->"
 class Family:
     """One kind of disturbance: one or more grids (each a list of axes) and its seeds.
 
-    ``compare`` names one of the grid's axes (a controller or spec setting) whose values are published as
-    separate rows, each against the grid's one baseline (every axis nominal): before and after,
-    measured in the same sweep.
+    ``compare`` names some of the grid's axes (controller or spec settings); each combination of
+    their values is published as a separate row, each against the grid's one baseline (every axis
+    nominal): before and after, measured in the same sweep.
     """
 
     name: str
     grids: tuple[tuple[str, ...], ...]
     seeds: int = 1
     what: str = ""
-    compare: str | None = None
+    compare: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        axes = {a.partition("=")[0] for grid in self.grids for a in grid}
+        if isinstance(self.compare, str) or not set(self.compare) <= axes:
+            raise ValueError(
+                f"Family {self.name!r}: compare must be a tuple of its grids' axis names, got {self.compare!r}; "
+                f"hint: one of {sorted(axes)}"
+            )
 
 
 FAMILIES = (
@@ -90,19 +104,19 @@ FAMILIES = (
         "push_sagittal",
         (("push_dvx=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}", f"controller.retime=0,{RETIME:g}"),),
         what="pushes forward/back",
-        compare="controller.retime",
+        compare=("controller.retime",),
     ),
     Family(
         "push_lateral",
         (("push_dvy=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}", "controller.lateral_replan=0,1"),),
         what="pushes sideways",
-        compare="controller.lateral_replan",
+        compare=("controller.lateral_replan",),
     ),
     Family(
         "friction",
         (("friction=0.3,0.4,0.5,0.7", "controller.qp_fallback=0,1"),),
         what="terrain friction",
-        compare="controller.qp_fallback",
+        compare=("controller.qp_fallback",),
     ),
     Family(
         "friction_soft",
@@ -114,10 +128,17 @@ FAMILIES = (
     Family("delay", (("delay=1,2,3",),), what="actuation delay (ticks)"),
     Family(
         "terrain_noise",
-        (("terrain_noise=0.002,0.005,0.01", f"swing.touchdown_speed=0,{SOFT_TOUCHDOWN}"),),
-        NOISY_SEEDS,
+        (
+            (
+                "terrain_noise=0.005,0.01",
+                f"terrain_correlation={TERRAIN_CORRELATION:g}",
+                f"swing.touchdown_speed=0,{SOFT_TOUCHDOWN}",
+                "controller.corner_sensing=0,1",
+            ),
+        ),
+        TERRAIN_SEEDS,
         "unknown terrain noise (m)",
-        compare="swing.touchdown_speed",
+        compare=("swing.touchdown_speed", "controller.corner_sensing"),
     ),
     Family("torque_scale", (("torque_scale=0.5,0.7,0.85",),), what="actuator limits"),
 )
@@ -157,7 +178,7 @@ def run_all(
                 nominal = {a.name: nominal_value(a, base) for a in axes}
                 summary = write_summary(records, axes, nominal, where, command)
                 entry = {"family": family, "axes": axes, "summary": summary, "dir": where}
-                if family.compare is None:
+                if not family.compare:
                     results[preset][where.name] = entry
                 else:
                     results[preset].update(_compared(where.name, entry, records, nominal))
@@ -167,16 +188,23 @@ def run_all(
 def _compared(
     name: str, entry: Mapping[str, Any], records: Sequence[Mapping[str, Any]], nominal: Mapping[str, Any]
 ) -> dict[str, dict[str, Any]]:
-    """One entry per value of the family's ``compare`` axis: its trials and the grid's baseline."""
+    """One entry per combination of values of the family's ``compare`` axes: its trials and the
+    grid's baseline.
+    """
     family, axes = entry["family"], entry["axes"]
-    axis = next(a for a in axes if a.name == family.compare)
-    rest = [a for a in axes if a is not axis]
+    compared = [next(a for a in axes if a.name == c) for c in family.compare]
+    rest = [a for a in axes if a not in compared]
     out = {}
-    for value in axis.values:
-        subset = [r for r in records if r.get("baseline") or value_key(r["axes"].get(axis.name)) == value_key(value)]
+    for values in itertools.product(*(a.values for a in compared)):
+        pairs = tuple((a.name, v) for a, v in zip(compared, values, strict=True))
+        subset = [
+            r
+            for r in records
+            if r.get("baseline") or all(value_key(r["axes"].get(n)) == value_key(v) for n, v in pairs)
+        ]
         summary = summarise(subset, [a.name for a in rest], nominal)
-        label = f"{name} [{axis.name.removeprefix('controller.')} {value}]"
-        out[label] = {**entry, "axes": rest, "summary": summary, "compare": (axis.name, value), "grid": name}
+        label = f"{name} [{'; '.join(f'{n.removeprefix(CONTROLLER_PREFIX)} {v}' for n, v in pairs)}]"
+        out[label] = {**entry, "axes": rest, "summary": summary, "compare": pairs, "grid": name}
     return out
 
 
@@ -227,7 +255,7 @@ def table(results: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> list[str]:
             s, fam = e["summary"], e["family"]
             values = "; ".join(f"{a.name} {','.join(str(v) for v in a.values)}" for a in e["axes"])
             if "compare" in e:
-                values += f"; {e['compare'][0]} {e['compare'][1]}"
+                values += "".join(f"; {n} {v}" for n, v in e["compare"])
             m = s["perturbed"]["margins"]
             fails = ", ".join(f"{k} {n}" for k, n in sorted(s["failures"].items())) or "none"
             worst_mu = m["friction_margin_p05"]["worst"]
@@ -278,12 +306,15 @@ def document(
         "`controller.qp_fallback 1`, a failed QP tick solved again by DAQP, exactly or with the stance rows "
         "relaxed (`controllers.qp_fallback`, opt-in); "
         f"`swing.touchdown_speed {SOFT_TOUCHDOWN:g}`, swings that reach their planned landing descending at "
-        f"{SOFT_TOUCHDOWN:g} m/s and keep descending at that speed until contact (opt-in).",
+        f"{SOFT_TOUCHDOWN:g} m/s and keep descending at that speed until contact (opt-in); "
+        "`controller.corner_sensing 1`, a flat stance foot in double support pushing only on the sole corners "
+        "whose contact switches are closed (`WBCConfig.corner_sensing`, opt-in).",
         "",
         f"Pushes fall at a fraction of the single support of step {DEFAULT_PUSH_STEP} (0 = forward, 90 = the "
         f"robot's left), each an impulse over {PUSH_DURATION * 1e3:.0f} ms distributed by link mass; sensor noise "
         "sigma on joint angles and base orientation (rad), 10 sigma on rates; terrain noise is a heightfield "
-        "unknown to the planner (standard deviation, correlation 0.1 m). The limits column: going out from the "
+        f"unknown to the planner (standard deviation, correlation {TERRAIN_CORRELATION:g} m). The limits column: "
+        "going out from the "
         "nominal value, the largest deviation every trial survived and the first with a failure.",
         "",
         *table(results),

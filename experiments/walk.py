@@ -35,7 +35,7 @@ already holds a run, 70 internal error (traceback in ``traceback.txt``), 130 int
 from __future__ import annotations
 
 import argparse
-import math
+import re
 import sys
 import time
 from collections.abc import Mapping, Sequence
@@ -47,7 +47,7 @@ from typing import Any
 import mujoco
 
 import planner
-from controllers.wbc import MAX_REPLAN_GAIN, MAX_RETIME, WBCConfig
+from controllers.wbc import MAX_REPLAN_GAIN, WBCConfig
 from experiments.config import TAIL, EpisodeConfig, Resolved, WalkConfig
 from experiments.episode import EpisodeResult, Observer, Prepared, mujoco_options, prepare, run_prepared
 from experiments.errors import ConfigError, ExperimentError
@@ -316,6 +316,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="solve a failed QP tick again (controllers.qp_fallback: DAQP exactly, then with the stance rows "
         "relaxed) instead of holding the last torques",
     )
+    p.add_argument(
+        "--corner-sensing",
+        action="store_true",
+        help="in double support, push a flat stance foot only on the sole corners that touch (their contact "
+        "switches closed): no rocking of a four-corner sole on uneven ground",
+    )
     p.add_argument("--tail", type=float, default=TAIL, help="s simulated after the plan ends")
     p.add_argument("--no-progress", action="store_true")
     return p
@@ -396,36 +402,33 @@ def summary(metrics: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
+CONTROLLER_FLAGS = ("lateral_replan", "sagittal_replan", "retime", "qp_fallback", "corner_sensing")
+"""The whole-body controller settings ``walk`` has an option for (``--lateral-replan`` ...)."""
+
+
 def controller_from_args(args: argparse.Namespace) -> WBCConfig:
     """The whole-body controller's settings of parsed arguments (the defaults but ``--lateral-replan``,
-    ``--sagittal-replan``, ``--retime`` and ``--qp-fallback``).
+    ``--sagittal-replan``, ``--retime``, ``--qp-fallback`` and ``--corner-sensing``).
 
     Raises:
-        experiments.errors.ConfigError: a gain out of range, or options that exclude each other.
+        experiments.errors.ConfigError: a gain out of range, or options that exclude each other
+            (``WBCConfig``'s own checks, with its message and hint).
     """
-    gains: dict[str, float] = {}
-    for name in ("lateral_replan", "sagittal_replan"):
-        gain = getattr(args, name, 0.0)
-        if not (math.isfinite(gain) and 0.0 <= gain <= MAX_REPLAN_GAIN):
-            raise ConfigError(
-                f"--{name.replace('_', '-')}: expected a gain in [0, {MAX_REPLAN_GAIN:g}], got {gain!r}; hint: 1 is "
-                "the full Eq. 18 correction, 0 plays the plan's footholds"
-            )
-        gains[name] = float(gain)
-    retime = float(getattr(args, "retime", 0.0))
-    if not (math.isfinite(retime) and 0.0 <= retime <= MAX_RETIME):
-        raise ConfigError(
-            f"--retime: expected a gain in [0, {MAX_RETIME:g}] 1/s, got {retime!r}; hint: 0 is off, 5 re-times"
-        )
     try:
         return WBCConfig(
-            lateral_replan=gains["lateral_replan"],
-            sagittal_replan=gains["sagittal_replan"],
-            retime=retime,
+            lateral_replan=float(getattr(args, "lateral_replan", 0.0)),
+            sagittal_replan=float(getattr(args, "sagittal_replan", 0.0)),
+            retime=float(getattr(args, "retime", 0.0)),
             qp_fallback=int(getattr(args, "qp_fallback", False)),
+            corner_sensing=int(getattr(args, "corner_sensing", False)),
         )
     except ValueError as exc:
-        raise ConfigError(f"controller options: {exc}") from None
+        message = str(exc)
+        for name in CONTROLLER_FLAGS:  # name the option the user typed
+            flag = f"--{name.replace('_', '-')}"
+            message = re.sub(rf"(?<![.\w]){name}\b", flag, message)
+            message = message.replace(f"WBCConfig.{name}", f"{flag} (WBCConfig.{name})")
+        raise ConfigError(f"controller options: {message}") from None
 
 
 def config_from_args(args: argparse.Namespace) -> WalkConfig:

@@ -223,9 +223,12 @@ class EventDetector:
     """Touchdowns and apex crossings, from MuJoCo's state.
 
     A foot is *airborne* once, after its foothold's planned lift-off, it is unloaded and the
-    lowest point of its sole is more than ``LIFT_HEIGHT`` above where it stood (a load flicker of
-    a foot still on the ground, as when it unloads for lift-off, slides, or rolls on its toe with
-    the sole centre raised, is not a swing); its next *touchdown* is when it is loaded again,
+    lowest point of its sole is more than ``LIFT_HEIGHT`` above where it stood. Where it stood is
+    measured, not planned: the lowest point at the first sample and at every sample the foot is
+    loaded and not airborne, so that a start stance on a bump of terrain the plan does not know,
+    or a foot that settles after the start, is where the foot stood. So a load flicker of a foot
+    still on the ground, as when it unloads for lift-off, slides, or rolls on its toe with the
+    sole centre raised, is not a swing. Its next *touchdown* is when it is loaded again,
     attributed to its next planned foothold.
     """
 
@@ -235,7 +238,7 @@ class EventDetector:
         self._next_hold = {s: 0 for s in Side}  # index into that side's footholds
         self._holds = {s: [i for i, f in enumerate(plan.footholds) if f.foot is s] for s in Side}
         self._airborne = {s: False for s in Side}
-        self._stood = {s: plan.footholds[self._holds[s][0]].position[2] for s in Side}
+        self._stood: dict[Side, float] = {}  # sole bottom height where each foot stood, from the first sample
         self._apex = 0
 
     def update(
@@ -257,6 +260,8 @@ class EventDetector:
         (:mod:`controllers.clock`; default ``t``), against which planned lift-offs are compared.
         """
         bottom = sole_bottom if sole_bottom is not None else {s: float(sole_pos[s][2]) for s in Side}
+        if not self._stood:
+            self._stood = {s: float(bottom[s]) for s in Side}
         now = t if plan_time is None else plan_time
         out = []
         plan = self.plan
@@ -264,6 +269,8 @@ class EventDetector:
             holds = self._holds[s]
             k = self._next_hold[s]
             foot = m.feet[s]
+            if foot.loaded and not self._airborne[s]:
+                self._stood[s] = float(bottom[s])
             if not foot.loaded and k + 1 < len(holds):
                 lift = plan.footholds[holds[k]].lift_time
                 if lift is not None and now > lift and bottom[s] > self._stood[s] + LIFT_HEIGHT:

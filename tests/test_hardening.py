@@ -134,6 +134,26 @@ def test_unbounded_or_invalid_requests_are_refused_at_once_with_exit_2(
     assert not out.exists()  # nothing was written
 
 
+@pytest.mark.parametrize(
+    ("args", "flags"),
+    [
+        (["--lateral-replan", "nan"], ["--lateral-replan"]),
+        (["--sagittal-replan", "3"], ["--sagittal-replan"]),
+        (["--retime", "60"], ["--retime"]),
+        (["--retime", "2", "--sagittal-replan", "1"], ["--retime", "--sagittal-replan"]),
+    ],
+    ids=["lateral_nan", "sagittal_range", "retime_range", "exclusive"],
+)
+def test_a_controller_option_out_of_range_names_the_option_and_exits_2(
+    args: list[str], flags: list[str], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "never"
+    assert main(["--preset", "flat", *args, "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert all(f in err for f in flags) and "hint" in err and "Traceback" not in err
+    assert not out.exists()
+
+
 def test_the_plan_budget_names_dt_its_value_and_the_limit() -> None:
     spec = build_preset("flat", overrides={"n_steps": "2"})
     with pytest.raises(PlanTooLarge, match=r"dt: expected a sampling period >= .* limit") as info:

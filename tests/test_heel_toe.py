@@ -312,6 +312,8 @@ def test_a_foot_on_its_toe_after_lift_off_is_not_airborne_so_a_toe_reload_is_no_
         det = EventDetector(p)
         sole = {s: np.array(first.position) for s in Side} | {side: raised}
         lows = None if bottom is None else {s: flat_z for s in Side}
+        standing = {s: np.array(first.position) for s in Side}
+        det.update(t_lift - 0.1, sample(True), standing, lows)  # the first sample: where it stood
         det.update(t_lift + 0.01, sample(False), sole, lows)
         det.update(t_lift + 0.02, sample(True), sole, lows)
         assert len(det.events.touchdowns) == (1 if bottom is None else 0)

@@ -200,3 +200,51 @@ def test_a_compared_family_is_published_one_row_per_controller_against_one_basel
     rows = robustness.table({"flat": split})
     assert "controller.lateral_replan 0 | 0/2 | 1/1 |" in rows[2]
     assert "controller.lateral_replan 1 | 2/2 | 1/1 |" in rows[3]
+
+
+def test_a_family_compared_on_two_settings_is_published_one_row_per_combination() -> None:
+    """terrain_noise compares the touchdown speed and corner sensing: four rows, each with only its
+    own trials and the grid's one baseline."""
+    from experiments import robustness
+    from experiments.trials import parse_axis
+
+    family = next(f for f in robustness.FAMILIES if f.name == "terrain_noise")
+    assert family.compare == ("swing.touchdown_speed", "controller.corner_sensing")
+    assert family.seeds >= 10
+    axes = [parse_axis(a) for a in family.grids[0]]
+    nominal = {"terrain_noise": 0.0, "swing.touchdown_speed": 0.0, "controller.corner_sensing": 0}
+
+    def rec(td: str, cs: int, survived: bool, baseline: bool = False) -> dict[str, object]:
+        noise = 0.0 if baseline else 0.005
+        return {
+            "axes": {"terrain_noise": noise, "swing.touchdown_speed": td, "controller.corner_sensing": cs},
+            "baseline": baseline,
+            "survived": survived,
+            "failure": None if survived else {"kind": "fell"},
+            "metrics": {"slip_events": cs},
+        }
+
+    records = [rec("0", 0, True, baseline=True), rec("0", 0, False), rec("0.25", 0, True)]
+    records += [rec("0", 1, True), rec("0.25", 1, True), rec("0.25", 1, True)]
+    entry = {"family": family, "axes": axes, "summary": {}, "dir": Path("g")}
+    split = robustness._compared("terrain_noise", entry, records, nominal)
+    assert list(split) == [
+        "terrain_noise [swing.touchdown_speed 0; corner_sensing 0]",
+        "terrain_noise [swing.touchdown_speed 0; corner_sensing 1]",
+        "terrain_noise [swing.touchdown_speed 0.25; corner_sensing 0]",
+        "terrain_noise [swing.touchdown_speed 0.25; corner_sensing 1]",
+    ]
+    counts = [(e["summary"]["perturbed"]["survived"], e["summary"]["perturbed"]["trials"]) for e in split.values()]
+    assert counts == [(0, 1), (1, 1), (1, 1), (2, 2)]
+    assert all(e["summary"]["baseline"]["trials"] == 1 for e in split.values())
+    rows = robustness.table({"flat": split})
+    assert "swing.touchdown_speed 0.25; controller.corner_sensing 1 | 2/2 | 1/1 |" in rows[5]
+
+
+def test_a_family_compares_only_its_own_axes() -> None:
+    from experiments.robustness import Family
+
+    with pytest.raises(ValueError, match="compare"):
+        Family("f", (("friction=0.3,0.4", "controller.qp_fallback=0,1"),), compare="controller.qp_fallback")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="compare"):
+        Family("f", (("friction=0.3,0.4",),), compare=("controller.qp_fallback",))

@@ -46,3 +46,34 @@ def test_a_soft_touchdown_lands_nearer_its_planned_time_on_unknown_bumps() -> No
     assert np.median(np.abs(early["rest"])) > 0.03
     assert np.median(np.abs(early["soft"])) < 0.6 * np.median(np.abs(early["rest"]))
     assert soft.metrics.landing_error_max is not None and soft.metrics.landing_error_max < 0.01
+
+
+def test_a_start_stance_on_a_bump_is_where_the_foot_stood_so_its_unload_is_no_touchdown() -> None:
+    """The detector once measured the first lift from the plan's foothold height: a foot that
+    started on an 11 mm bump of unknown terrain was 'airborne' as soon as it unloaded for its
+    lift-off, and its reload 14 ms later a touchdown 0.6 m short of its foothold."""
+    from types import SimpleNamespace
+
+    from experiments.walklog import LIFT_HEIGHT, EventDetector
+    from planner.side import Side
+
+    plan = planner.plan(build_preset("flat", overrides={"n_steps": "2"}))
+    first = next(f for f in plan.footholds if f.lift_time is not None)
+    side, t_lift = first.foot, float(first.lift_time)
+    bump = first.position[2] + 2 * LIFT_HEIGHT
+
+    def sample(loaded: bool) -> SimpleNamespace:
+        feet = {s: SimpleNamespace(loaded=(s is not side) or loaded) for s in Side}
+        return SimpleNamespace(feet=feet, com=np.array([-1.0, 0.0, 1.0]), com_velocity=np.zeros(3))
+
+    det = EventDetector(plan)
+    sole = {s: np.array(first.position) for s in Side}
+    lows = {s: bump for s in Side}  # both soles stand on the bump
+    det.update(0.0, sample(True), sole, lows)
+    det.update(t_lift + 0.005, sample(False), sole, lows)  # unloaded for its lift-off, still on the bump
+    det.update(t_lift + 0.014, sample(True), sole, lows)  # loaded again: not a landing
+    assert det.events.touchdowns == []
+    lows[side] = bump + 2 * LIFT_HEIGHT  # it really lifts
+    det.update(t_lift + 0.1, sample(False), sole, lows)
+    det.update(first.lift_time + 0.4, sample(True), sole, lows)
+    assert len(det.events.touchdowns) == 1
