@@ -55,7 +55,7 @@ from experiments.errors import ExperimentError
 from experiments.executors import EXECUTORS
 from experiments.exits import exit_for
 from experiments.sweep import run_sweep, write_summary
-from experiments.sweep_summary import summarise, value_key
+from experiments.sweep_summary import FEW_SLIPS, summarise, value_key
 from experiments.trials import CONTROLLER_PREFIX, DEFAULT_PUSH_STEP, Axis, build_grid, nominal_value, parse_axis
 from models.errors import RobotError
 from models.robot import DEFAULT_ROBOT
@@ -218,6 +218,11 @@ def _pct(s: Mapping[str, Any]) -> str:
     return "n/a" if not s.get("trials") else f"{s['survived']}/{s['trials']}"
 
 
+def _few(s: Mapping[str, Any]) -> str:
+    """Surviving trials with at most ``FEW_SLIPS`` slip events, of all."""
+    return "n/a" if not s.get("trials") else f"{s.get('survived_few_slips', 'n/a')}/{s['trials']}"
+
+
 def _mm(v: Any) -> str:
     return "n/a" if v is None else f"{v * 1e3:.1f}"
 
@@ -246,9 +251,9 @@ def _limits(entry: Mapping[str, Any]) -> str:
 def table(results: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> list[str]:
     """The headline table: per preset and grid, survival, baseline, limits, margins."""
     rows = [
-        "| preset | disturbance | values | survived (perturbed) | baseline | limits | friction margin p05, worst | "
-        "CoM error rms, worst (mm) | slip events, worst | failures |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        f"| preset | disturbance | values | survived (perturbed) | of them with <= {FEW_SLIPS} slip | baseline | "
+        "limits | friction margin p05, worst | CoM error rms, worst (mm) | slip events, worst | failures |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for preset, grids in results.items():
         for e in grids.values():
@@ -260,7 +265,8 @@ def table(results: Mapping[str, Mapping[str, Mapping[str, Any]]]) -> list[str]:
             fails = ", ".join(f"{k} {n}" for k, n in sorted(s["failures"].items())) or "none"
             worst_mu = m["friction_margin_p05"]["worst"]
             rows.append(
-                f"| {preset} | {fam.what} | {values} | {_pct(s['perturbed'])} | {_pct(s['baseline'])} | "
+                f"| {preset} | {fam.what} | {values} | {_pct(s['perturbed'])} | {_few(s['perturbed'])} | "
+                f"{_pct(s['baseline'])} | "
                 f"{_limits(e)} | {'n/a' if worst_mu is None else f'{worst_mu:.2f}'} | "
                 f"{_mm(m['com_error_rms']['worst'])} | {_count(m['slip_events']['worst'])} | {fails} |"
             )

@@ -1,7 +1,8 @@
 """A sweep's records summarised: ``summary.json``, ``sweep.md`` and a heat map per pair of axes.
 
 * Success rate (a trial *survives*: no fall, no failure, every planned step completed) per axis
-  value, over the other axes and the seeds, and per pair of axes.
+  value, over the other axes and the seeds, and per pair of axes; and how many trials survived
+  with at most ``FEW_SLIPS`` (1) slip event.
 * Per axis, in each direction from its nominal value, the largest deviation every trial at which
   survived and the smallest at which one failed; for pushes, per direction of (dvx, dvy) (to the
   nearest 45 deg) the largest magnitude survived by every trial.
@@ -23,6 +24,7 @@ DIRECTION_STEP = 45.0  # deg, push directions are binned to this
 POSITION_AXES = ("push_step", "push_fraction")
 MARGINS = ("friction_margin_p05", "com_error_rms", "landing_error_max", "slip_events")
 WORST = {"friction_margin_p05": min, "com_error_rms": max, "landing_error_max": max, "slip_events": max}
+FEW_SLIPS = 1  # slip events a surviving trial may have to count in ``survived_few_slips`` (issue 12's terrain target)
 
 
 def value_key(v: Any) -> str:
@@ -43,7 +45,14 @@ def _sort_values(values: Sequence[Any]) -> list[Any]:
 def _rate(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     n = len(records)
     ok = sum(1 for r in records if r["survived"])
-    return {"trials": n, "survived": ok, "rate": ok / n if n else None}
+    few = sum(1 for r in records if r["survived"] and _slips(r) <= FEW_SLIPS)
+    return {"trials": n, "survived": ok, "rate": ok / n if n else None, "survived_few_slips": few}
+
+
+def _slips(record: Mapping[str, Any]) -> float:
+    """The trial's slip events (infinite when not measured)."""
+    v = (record.get("metrics") or {}).get("slip_events")
+    return float(v) if isinstance(v, int | float) and math.isfinite(v) else math.inf
 
 
 def _margins(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
@@ -220,16 +229,17 @@ def markdown(summary: Mapping[str, Any], command: str, images: Sequence[Path] = 
         f"{summary['trials']} trials; survived {_pct(summary['overall'])} "
         "(survival: no fall, no failure, every planned step completed).",
         "",
-        "| | survived | friction margin p05 median (worst) | CoM error rms median (worst) "
-        "| landing error max median (worst) | slip events median (worst) |",
-        "|---|---|---|---|---|---|",
+        f"| | survived | survived with <= {FEW_SLIPS} slip | friction margin p05 median (worst) "
+        "| CoM error rms median (worst) | landing error max median (worst) | slip events median (worst) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for name in ("baseline", "perturbed"):
         s = summary[name]
         m = s["margins"]
         mu, com, land = m["friction_margin_p05"], m["com_error_rms"], m["landing_error_max"]
         lines.append(
-            f"| {name} | {_pct(s)} | {_fmt(mu['median'])} ({_fmt(mu['worst'])}) "
+            f"| {name} | {_pct(s)} | {s.get('survived_few_slips', 'n/a')}/{s['trials']} "
+            f"| {_fmt(mu['median'])} ({_fmt(mu['worst'])}) "
             f"| {_fmt(com['median'], 1e3, ' mm')} ({_fmt(com['worst'], 1e3, ' mm')}) "
             f"| {_fmt(land['median'], 1e3, ' mm')} ({_fmt(land['worst'], 1e3, ' mm')}) "
             f"| {_fmt(m['slip_events']['median'])} ({_fmt(m['slip_events']['worst'])}) |"

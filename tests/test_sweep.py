@@ -198,8 +198,8 @@ def test_a_compared_family_is_published_one_row_per_controller_against_one_basel
     assert (after["perturbed"]["survived"], after["perturbed"]["trials"]) == (2, 2)
     assert before["baseline"]["trials"] == after["baseline"]["trials"] == 1
     rows = robustness.table({"flat": split})
-    assert "controller.lateral_replan 0 | 0/2 | 1/1 |" in rows[2]
-    assert "controller.lateral_replan 1 | 2/2 | 1/1 |" in rows[3]
+    assert "controller.lateral_replan 0 | 0/2 | 0/2 | 1/1 |" in rows[2]  # no slips measured: none counted
+    assert "controller.lateral_replan 1 | 2/2 | 0/2 | 1/1 |" in rows[3]
 
 
 def test_a_family_compared_on_two_settings_is_published_one_row_per_combination() -> None:
@@ -238,7 +238,7 @@ def test_a_family_compared_on_two_settings_is_published_one_row_per_combination(
     assert counts == [(0, 1), (1, 1), (1, 1), (2, 2)]
     assert all(e["summary"]["baseline"]["trials"] == 1 for e in split.values())
     rows = robustness.table({"flat": split})
-    assert "swing.touchdown_speed 0.25; controller.corner_sensing 1 | 2/2 | 1/1 |" in rows[5]
+    assert "swing.touchdown_speed 0.25; controller.corner_sensing 1 | 2/2 | 2/2 | 1/1 |" in rows[5]
 
 
 def test_a_family_compares_only_its_own_axes() -> None:
