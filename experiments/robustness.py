@@ -26,8 +26,8 @@ is in the same grid):
   grids in one family);
 * ``sensor_noise``: sigma 0.5, 1, 2, 5 mrad (velocities 10x), over ``NOISY_SEEDS`` seeds;
 * ``delay``: 1, 2, 3 ticks;
-* ``terrain_noise``: 5 and 10 mm (correlation ``TERRAIN_CORRELATION``, 0.05 m), over
-  ``TERRAIN_SEEDS`` (10) seeds, four times, one row each: with swings that land at rest
+* ``terrain_noise``: 5 and 10 mm (one grid each; correlation ``TERRAIN_CORRELATION``, 0.05 m),
+  over ``TERRAIN_SEEDS`` (10) seeds, four times, one row each: with swings that land at rest
   (``swing.touchdown_speed`` 0, today's plan) and descending at ``SOFT_TOUCHDOWN`` (the controller
   continuing down at that speed until contact), each with a flat stance foot pushing on all four
   sole corners (``controller.corner_sensing`` 0, today's controller) and, in double support, on the
@@ -128,13 +128,14 @@ FAMILIES = (
     Family("delay", (("delay=1,2,3",),), what="actuation delay (ticks)"),
     Family(
         "terrain_noise",
-        (
+        tuple(
             (
-                "terrain_noise=0.005,0.01",
+                f"terrain_noise={noise}",
                 f"terrain_correlation={TERRAIN_CORRELATION:g}",
                 f"swing.touchdown_speed=0,{SOFT_TOUCHDOWN}",
                 "controller.corner_sensing=0,1",
-            ),
+            )
+            for noise in ("0.005", "0.01")  # one grid per level: issue 12 sets a target for each
         ),
         TERRAIN_SEEDS,
         "unknown terrain noise (m)",
