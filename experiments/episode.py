@@ -266,7 +266,7 @@ class Episode:
         self.view = ControllerView(self.nominal.model, sensor) if separate else None
         self.delay = DelayLine(pert.delay)
         self.log = TickLog(self.n_ticks, self.plan)
-        self.detector = EventDetector(self.plan)
+        self.detector = EventDetector(self.plan, config.controller.schedule.early_window)
         self.ticks = 0
 
     def reset(self) -> None:

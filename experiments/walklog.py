@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from controllers.qp_fallback import STAGES
+from controllers.schedule import ScheduleConfig
 from controllers.step_adjust import Replan
 from controllers.wbc import TickResult
 from experiments.metrics import ApexCrossing, Touchdown
@@ -43,6 +44,7 @@ _SIDES = tuple(Side)  # the index order of sim.measure.Contacts.side
 LOADED_CONTACT_FORCE = LOAD_THRESHOLD  # N: a contact is loaded under the same 15 N as a foot
 REPORTED_SHIFT = 1e-3  # m: a replanned foothold moved at least this is named in the touchdown's event text
 LIFT_HEIGHT = 0.005  # m the sole must rise above where it stood before a reload counts as a touchdown
+EARLY_WINDOW = ScheduleConfig().early_window  # s before a planned landing a reload counts as the touchdown
 SHARE_FOR_NET_USE = 0.2  # a foot's total-force friction use is logged when it carries this share
 # of the normal load (a barely loaded foot at touchdown or lift-off has an ill-defined ratio)
 
@@ -229,11 +231,19 @@ class EventDetector:
     or a foot that settles after the start, is where the foot stood. So a load flicker of a foot
     still on the ground, as when it unloads for lift-off, slides, or rolls on its toe with the
     sole centre raised, is not a swing. Its next *touchdown* is when it is loaded again,
-    attributed to its next planned foothold.
+    attributed to its next planned foothold, from ``early_window`` before that foothold's planned
+    landing on (the controller's rule, :class:`controllers.schedule.ScheduleConfig`); a load
+    before it is a scuff (a swinging sole catching a bump just after lift-off), and the foot stays
+    airborne.
+
+    Args:
+        plan: the plan walked.
+        early_window: how long before its planned landing a reload counts as the touchdown, in [s].
     """
 
-    def __init__(self, plan: Plan) -> None:
+    def __init__(self, plan: Plan, early_window: float = EARLY_WINDOW) -> None:
         self.plan = plan
+        self.early_window = early_window
         self.events = WalkEvents()
         self._next_hold = {s: 0 for s in Side}  # index into that side's footholds
         self._holds = {s: [i for i, f in enumerate(plan.footholds) if f.foot is s] for s in Side}
@@ -275,7 +285,12 @@ class EventDetector:
                 lift = plan.footholds[holds[k]].lift_time
                 if lift is not None and now > lift and bottom[s] > self._stood[s] + LIFT_HEIGHT:
                     self._airborne[s] = True
-            if foot.loaded and self._airborne[s] and k + 1 < len(holds):
+            if (
+                foot.loaded
+                and self._airborne[s]
+                and k + 1 < len(holds)
+                and now >= plan.footholds[holds[k + 1]].land_time - self.early_window
+            ):
                 hold_index = holds[k + 1]
                 hold = plan.footholds[hold_index]
                 target = None if targets is None else tuple(float(v) for v in targets[s])

@@ -309,7 +309,7 @@ def test_a_foot_on_its_toe_after_lift_off_is_not_airborne_so_a_toe_reload_is_no_
         return SimpleNamespace(feet=feet, com=np.array([-1.0, 0.0, 1.0]), com_velocity=np.zeros(3))
 
     for bottom in (None, flat_z):  # the lowest corner still on the ground
-        det = EventDetector(p)
+        det = EventDetector(p, early_window=float("inf"))  # any reload may be the landing: the height rule alone
         sole = {s: np.array(first.position) for s in Side} | {side: raised}
         lows = None if bottom is None else {s: flat_z for s in Side}
         standing = {s: np.array(first.position) for s in Side}

@@ -77,3 +77,36 @@ def test_a_start_stance_on_a_bump_is_where_the_foot_stood_so_its_unload_is_no_to
     det.update(t_lift + 0.1, sample(False), sole, lows)
     det.update(first.lift_time + 0.4, sample(True), sole, lows)
     assert len(det.events.touchdowns) == 1
+
+
+def test_a_scuff_just_after_lift_off_is_not_the_landing() -> None:
+    """A swinging sole that catches a bump of unknown terrain just after lift-off was taken for
+    the landing, 0.6 m short of its foothold (flat, 10 mm of noise); like the controller's
+    schedule, the detector now counts a reload only from early_window before the planned landing."""
+    from types import SimpleNamespace
+
+    from experiments.walklog import LIFT_HEIGHT, EventDetector
+    from planner.side import Side
+
+    plan = planner.plan(build_preset("flat", overrides={"n_steps": "2"}))
+    first = next(f for f in plan.footholds if f.lift_time is not None)
+    side = first.foot
+    landing = next(f for f in plan.footholds if f.foot is side and f.land_time > first.land_time)
+
+    def sample(loaded: bool) -> SimpleNamespace:
+        feet = {s: SimpleNamespace(loaded=(s is not side) or loaded) for s in Side}
+        return SimpleNamespace(feet=feet, com=np.array([-1.0, 0.0, 1.0]), com_velocity=np.zeros(3))
+
+    det = EventDetector(plan, early_window=0.08)
+    ground = first.position[2]
+    sole = {s: np.array(first.position) for s in Side}
+    det.update(0.0, sample(True), sole, {s: ground for s in Side})
+    up = {s: ground for s in Side} | {side: ground + 2 * LIFT_HEIGHT}
+    det.update(first.lift_time + 0.02, sample(False), sole, up)  # airborne
+    det.update(first.lift_time + 0.03, sample(True), sole, up)  # the toe catches a bump: a scuff
+    assert det.events.touchdowns == []
+    det.update(first.lift_time + 0.05, sample(False), sole, up)
+    there = sole | {side: np.array(landing.position)}
+    det.update(landing.land_time - 0.01, sample(True), there, {s: ground for s in Side})
+    assert [td.foothold for td in det.events.touchdowns] == [plan.footholds.index(landing)]
+    assert det.events.touchdowns[0].error < 1e-9
