@@ -755,26 +755,40 @@ class WholeBodyController:
         edge midpoint in the sole frame, and which corners are on the edge. Everything fits the
         flat foot's sparsity pattern (checked), so OSQP's pattern stays fixed.
         """
-        w = self.weights
         self._roll: dict[tuple[int, int], _RollMaps] = {}
         plan_modes = self.plan.trajectory.feet if self.plan.trajectory is not None else {}
         self._modes = [np.asarray(plan_modes[s].mode) for s in SIDES]
         self._hold_modes = [self._foothold_modes(i) for i in range(2)]
-        for i, side in enumerate(SIDES):
-            sole = self.robot.feet[side].sole
+        for i in range(len(SIDES)):
             for mode, names in ((ContactMode.TOE, TOE_CORNERS), (ContactMode.HEEL, HEEL_CORNERS)):
                 on = np.array([n in names for n in CONTACT_CORNERS])
-                k_e = edge_tangential_map(sole.corners, on) * self._s_v
-                fric = pyramid @ k_e
-                mask = a_mask[self._r_fric[i], self._c_w[i]]
-                if np.any(np.abs(fric[~mask]) > _STRUCTURAL):
-                    raise InvalidPlan("internal: a line contact's friction rows leave the flat foot's sparsity pattern")
-                mid = sole.corners[on].mean(axis=0)
-                tilt = (wrench_matrix(np.eye(3), sole.corners - mid, np.eye(3)) @ k_e)[3:5]
-                p = np.diag(reg * self._s_v**2) + w.moment * (tilt.T @ tilt)
-                if np.any(np.abs(p[~self.p_mask[self._p_block[i]]]) > _STRUCTURAL):
-                    raise InvalidPlan("internal: a line contact's cost block leaves the QP's sparsity pattern")
-                self._roll[(i, int(mode))] = _RollMaps(k_e, np.where(mask, fric, 0.0), p, mid, on)
+                k_e, fric, p, mid = self._corner_set_maps(i, on, pyramid, reg, a_mask, "a line contact")
+                self._roll[(i, int(mode))] = _RollMaps(k_e, fric, p, mid, on)
+
+    def _corner_set_maps(
+        self, i: int, on: NDArray[np.bool_], pyramid: FloatArray, reg: FloatArray, a_mask: NDArray[np.bool_], what: str
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Foot i pushing on the corners ``on`` only (a line contact, or the touching corners of
+        corner sensing): the scaled corner map K_e S_v (:func:`controllers.contacts.edge_tangential_map`),
+        its friction rows, its contact cost block (no internal mode; the tilting moment about the
+        corners' centroid) and that centroid in the sole frame.
+
+        Raises:
+            InvalidPlan: the friction rows or the cost block leave the flat foot's sparsity
+                pattern (OSQP reads only the pattern's entries).
+        """
+        corners = self.robot.feet[SIDES[i]].sole.corners
+        k_e = edge_tangential_map(corners, on) * self._s_v
+        fric = pyramid @ k_e
+        mask = a_mask[self._r_fric[i], self._c_w[i]]
+        if np.any(np.abs(fric[~mask]) > _STRUCTURAL):
+            raise InvalidPlan(f"internal: {what}'s friction rows leave the flat foot's sparsity pattern")
+        mid = corners[on].mean(axis=0)
+        tilt = (wrench_matrix(np.eye(3), corners - mid, np.eye(3)) @ k_e)[3:5]
+        cost = np.diag(reg * self._s_v**2) + self.weights.moment * (tilt.T @ tilt)
+        if np.any(np.abs(cost[~self.p_mask[self._p_block[i]]]) > _STRUCTURAL):
+            raise InvalidPlan(f"internal: {what}'s cost block leaves the QP's sparsity pattern")
+        return k_e, np.where(mask, fric, 0.0), cost, mid
 
     def _prepare_subsets(
         self, pyramid: FloatArray, reg: FloatArray, a_mask: NDArray[np.bool_]
@@ -786,30 +800,17 @@ class WholeBodyController:
         centroid). The friction rows and the cost block fit the flat foot's sparsity pattern
         (checked: OSQP reads only the pattern's entries).
         """
-        w = self.weights
         out: dict[tuple[int, int], _SubsetMaps] = {}
-        g0 = np.eye(3)
         for i, side in enumerate(SIDES):
             corners = self.robot.feet[side].sole.corners
-            mask = a_mask[self._r_fric[i], self._c_w[i]]
             for bits in range(1 << CORNERS):
                 on = np.array([bool(bits >> c & 1) for c in range(CORNERS)])
                 if not MIN_SENSED_CORNERS <= int(on.sum()) < CORNERS:
                     continue
-                k_e = edge_tangential_map(corners, on) * self._s_v
-                fric = pyramid @ k_e
-                if np.any(np.abs(fric[~mask]) > _STRUCTURAL):
-                    raise InvalidPlan(
-                        "internal: a corner subset's friction rows leave the flat foot's sparsity pattern"
-                    )
-                mid = corners[on].mean(axis=0)
-                tilt = (wrench_matrix(g0, corners - mid, g0) @ k_e)[3:5]
-                cost = np.diag(reg * self._s_v**2) + w.moment * (tilt.T @ tilt)
-                wrench = wrench_matrix(g0, corners, g0) @ k_e
-                if np.any(np.abs(cost[~self.p_mask[self._p_block[i]]]) > _STRUCTURAL):
-                    raise InvalidPlan("internal: a corner subset's cost block leaves the QP's sparsity pattern")
+                k_e, fric, cost, _ = self._corner_set_maps(i, on, pyramid, reg, a_mask, "a corner subset")
+                wrench = wrench_matrix(np.eye(3), corners, np.eye(3)) @ k_e
                 pull = np.where(on, CORNERS / int(on.sum()), 0.0)
-                out[(i, bits)] = _SubsetMaps(k_e, np.where(mask, fric, 0.0), wrench, cost, on, pull)
+                out[(i, bits)] = _SubsetMaps(k_e, fric, wrench, cost, on, pull)
         return out
 
     def _sensed_subset(self, i: int) -> _SubsetMaps | None:
@@ -893,8 +894,9 @@ class WholeBodyController:
         qd_j = data.qvel[FREE_DOFS:]
         corners = self.sensor.corners(data)
         touching = {s: bool(corners[s].any()) for s in SIDES}
-        for i, s in enumerate(SIDES):
-            self._corner_seen[i][corners[s]] = self._t_sim
+        if self._subsets:  # the switches' last closing times, for corner sensing only
+            for i, s in enumerate(SIDES):
+                self._corner_seen[i][corners[s]] = self._t_sim
         phases = self.schedule.update(t, touching, {s: data.site_xpos[self._sites[i]] for i, s in enumerate(SIDES)})
         self._phases = phases
         stance = MappingProxyType({s: phases[s].stance for s in SIDES})
