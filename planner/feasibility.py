@@ -15,8 +15,10 @@ Model (stated):
 * single support: the force through the CoM and the planned CoP is parallel for every corner, so
   the least mu is the force's own tangential-to-normal ratio, mu = |F_t| / F_n about the sole's
   normal (closed form; F_n <= 0 means the leg would have to pull);
-* a foot rolling about its toe or heel (:mod:`planner.rolling`; only ever in double support)
-  pushes at that edge's two corners only;
+* a foot rolling about its toe or heel (:mod:`planner.rolling`; in double support, and with
+  ``reach.rockers`` in single support too) pushes at that edge's two corners only (in single
+  support the force then passes through the edge's midpoint, the rocker's pivot, and the least
+  mu is the same ratio);
 * double support (the multi-contact windows and the start/stop stances): the least mu for which
   corner forces of both soles exist with the planned net force and zero net moment about the CoM,
   found by bisection on mu, each step a non-negative least-squares feasibility test; each cone

@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from planner.budget import MEMORY_LIMIT, check_plan_size, samples
 from planner.errors import PlanError
 from planner.lateral import LateralSearchResult, search_lateral
-from planner.motion import SingleContactMotion, StepMotion
+from planner.motion import Rocker, SingleContactMotion, StepMotion
 from planner.paper_integrator import PaperStepMotion
 from planner.plan import (
     Foothold,
@@ -130,7 +130,34 @@ class _Planner:
         args = (self.surface, self.xs[k], self.cop_z(k, y), self.spec.steps[k].apex_velocity, self.spec.gravity, lo, hi)
         if self.spec.integrator.method == "paper":
             return PaperStepMotion(*args, epsilon=self.spec.integrator.epsilon, label=f"steps[{k}]")
-        return StepMotion(*args, label=f"steps[{k}]")
+        heel, toe = self.rockers(k, y)
+        return StepMotion(*args, label=f"steps[{k}]", heel=heel, toe=toe)
+
+    def rockers(self, k: int, y: float) -> tuple[Rocker | None, Rocker | None]:
+        """Step k's heel and toe rockers (``reach.rockers``, :class:`planner.motion.Rocker`): the
+        pivot is the edge's midpoint while the CoM is behind the heel edge or past the toe edge.
+
+        Rockers come in pairs across every transition, step k's toe with step k+1's heel, so that
+        the two halves of the phase curves around it stay alike (a toe rocker alone slows the
+        forward half, and Eq. 18's apex offsets then grow by about 40 % a step); so with rockers
+        every landing is on the heel, step downs included (a 15 deg toe strike would lower the
+        highest hip that reaches a 0.2 m step down 0.6 m ahead by less than 1 cm). No heel rocker
+        on the first step (its foot stands from the start), no toe rocker on the last (its foot
+        does not lift).
+        """
+        r = self.spec.reach
+        if r is None or not r.rockers:
+            return None, None
+        axis = matrices_from_quats(self.terrain.foot_quat(self.xs[k], y)[None])[0][:, 0]
+        z = self.cop_z(k, y)
+
+        def at(edge: float) -> Rocker:
+            x_e = self.xs[k] + edge * float(axis[0])
+            return Rocker(x_e, x_e, z + edge * float(axis[2]))
+
+        heel = at(-r.heel) if k > 0 else None
+        toe = at(r.toe) if k < len(self.xs) - 1 else None
+        return heel, toe
 
     # -- the sagittal + lateral sweep --------------------------------------------------------
     def run(self) -> Plan:
@@ -223,9 +250,31 @@ class _Planner:
                     apex_com=(x, st.apex_lateral[0], float(self.surface.z(x))),
                     apex_velocity=(st.motion.apex_velocity, st.apex_lateral[1]),
                     lateral_search=info,
+                    heel_rocker=self._rocker_at(st.index, "heel"),
+                    toe_rocker=self._rocker_at(st.index, "toe"),
                 )
             )
         return tuple(out)
+
+    def _rocker_at(self, k: int, which: str) -> tuple[float, tuple[float, float, float]] | None:
+        """(time, edge midpoint) of step k's heel rocker (when the CoM passes the heel edge and the
+        pivot moves to the sole centre) or toe rocker (when the CoM passes the toe edge and the
+        heel lifts); ``None`` where the single-contact curve between its transitions (or the
+        start and stop junctions) does not cross the edge.
+        """
+        st = self.steps[k]
+        rocker = getattr(st.motion, which, None)
+        if rocker is None or not math.isfinite(st.apex_time):
+            return None
+        if which == "toe":
+            if k >= len(self.switches) or not rocker.x < self.switches[k].x:
+                return None
+            t = st.apex_time + st.motion.duration(st.motion.cop_x, rocker.x)
+        else:
+            if k == 0 or k - 1 >= len(self.switches) or not self.switches[k - 1].x < rocker.x:
+                return None
+            t = st.apex_time - st.motion.duration(rocker.x, st.motion.cop_x)
+        return t, (rocker.cop_x, st.y, rocker.cop_z)
 
     def _transitions(self) -> tuple[Transition, ...]:
         out = []
@@ -498,7 +547,13 @@ class _Planner:
         spec = self.spec
         if spec.reach is not None and spec.reach.rolling:
             poses = {side: (flat[side][0], matrices_from_quats(flat[side][1]), flat[side][5]) for side in flat}
-            self.rolls = plan_rolls(footholds, t, com, spec.reach, self.t_move, poses)
+            rockers = {
+                (k, which): h[0]
+                for k in range(len(self.steps))
+                for which in ("heel", "toe")
+                if (h := self._rocker_at(k, which)) is not None
+            }
+            self.rolls = plan_rolls(footholds, t, com, spec.reach, self.t_move, poses, rockers)
         feet: dict[Side, FootTrajectory] = {}
         for side, (pos, quat, vel, acc, omega, contact) in flat.items():
             pitch, mode = apply_rolls(self.rolls, side, t, pos, quat, vel, acc, omega, contact)

@@ -50,6 +50,10 @@ class PlannedStep:
         apex_com: the CoM there, m.
         apex_velocity: (xdot, ydot) there, m/s; ydot ~ 0 when the foothold was searched.
         lateral_search: search report, or ``None`` when y was given.
+        heel_rocker: (time s, (x, y, z) m) of the heel rocker (``reach.rockers``,
+            :class:`planner.motion.Rocker`): when the CoM passes the heel edge, the pivot moving
+            from that edge's midpoint to the sole centre; ``None`` without one.
+        toe_rocker: the same for the toe edge: when the CoM passes it, the heel lifting.
     """
 
     index: int
@@ -60,6 +64,8 @@ class PlannedStep:
     apex_com: Vec3
     apex_velocity: tuple[float, float]
     lateral_search: LateralSearchInfo | None
+    heel_rocker: tuple[float, Vec3] | None = None
+    toe_rocker: tuple[float, Vec3] | None = None
 
 
 @dataclass(frozen=True)
@@ -273,6 +279,8 @@ class Plan:
                         "residual": s.lateral_search.residual,
                         "method": s.lateral_search.method,
                     },
+                    "heel_rocker": _rocker_dict(s.heel_rocker),
+                    "toe_rocker": _rocker_dict(s.toe_rocker),
                 }
                 for s in self.steps
             ],
@@ -363,6 +371,10 @@ class Plan:
 
 
 _MODE_LABELS = {int(m): m.label for m in ContactMode}
+
+
+def _rocker_dict(r: tuple[float, Vec3] | None) -> dict[str, Any] | None:
+    return None if r is None else {"time": r[0], "cop": list(r[1])}
 
 
 def _stance_dict(s: Stance | None) -> dict[str, Any] | None:

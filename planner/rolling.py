@@ -2,12 +2,16 @@
 paper; the paper's feet are points).
 
 A *roll* pitches a sole about one of its edges, the edge staying on the foothold
-(:func:`planner.reach.rolled`): about the toe (``mode`` ``toe``, pitch > 0, toes down) or the
-heel (``heel``, pitch < 0, toes up). Rolls happen only in double support and in the air, never in
-single support, so the PIPM's pivot in single support is always a flat sole's CoP and the phase
-curves, transitions and the lateral search are the paper's; in double support the CoM follows
-the quintic window (Eqs. 19-23), which needs no pivot, and the friction check puts a rolling
-foot's forces on its edge (:mod:`planner.feasibility`).
+(:func:`planner.reach.rolled`): about the toe (``mode`` ``toe``, pitch > 0, toes down) or the heel
+(``heel``, pitch < 0, toes up). Without ``reach.rockers`` rolls happen only in double support and
+in the air, never in single support, so the PIPM's pivot in single support is always a flat sole's
+CoP and the phase curves, transitions and the lateral search are the paper's; in double support
+the CoM follows the quintic window (Eqs. 19-23), which needs no pivot, and the friction check puts
+a rolling foot's forces on its edge (:mod:`planner.feasibility`). With ``reach.rockers`` the
+single-support pivot follows the sole's heel and toe edges (:class:`planner.motion.Rocker`), and
+the rolls with it: a heel strike lasts until the CoM passes the heel edge, a toe-off starts when
+the CoM passes the toe edge (the heel lifts), each pitched by at least ``rocker_min``, so the
+stance foot is on the edge its pivot is on.
 
 * **Toe-off.** The foot that lifts at the end of a double support (and the start stance's rear
   foot) rolls about its toe from the window's start with the minimum-jerk profile
@@ -161,6 +165,7 @@ def plan_rolls(
     reach: ReachSpec,
     t_move: float,
     flat: Mapping[Side, tuple[FloatArray, FloatArray, NDArray[np.bool_]]],
+    rockers: Mapping[tuple[int, str], float] | None = None,
 ) -> list[Roll]:
     """The rolls of a plan (module docstring): its footholds in time order, the sample times, the
     CoM samples (N, 3), ``t_move``, when the start stance stops resting, and per side the flat
@@ -168,9 +173,12 @@ def plan_rolls(
     The pitches are chosen over every sample the roll covers, the swing's included (there the edge
     is taken on the swinging sole; for a strike only the leg's reach counts in the air, for a
     toe-off the ankle too: a flat sole far behind the hip early in the swing needs a dorsiflexion
-    the ankle does not have).
+    the ankle does not have). ``rockers`` maps (step, ``"heel"`` or ``"toe"``) to the time the CoM
+    passes that step's rocker edge (``reach.rockers``): the toe-off then starts there and the
+    strike ends there, each by at least ``rocker_min``.
     """
     rolls: list[Roll] = []
+    rockers = rockers or {}
     by_side = {side: [f for f in footholds if f.foot is side] for side in Side}
     for side in Side:
         mine = by_side[side]
@@ -185,21 +193,32 @@ def plan_rolls(
             swing = b.land_time - a.lift_time
             t_peak = a.lift_time + reach.toe_off_peak * swing
             t_end = a.lift_time + reach.toe_off_swing * swing
+            t_toe = rockers.get((a.step, "toe")) if a.step is not None else None
+            if t_toe is not None:
+                t0 = min(t0, t_toe)
             window = (t >= t0) & (t <= t_end)
             if np.any(window) and a.lift_time > t0:
                 pos, rot, on = flat[side][0][window], flat[side][1][window], flat[side][2][window]
                 hip = hips(com[window], side, reach)
                 need = least_pitch(hip, pos, rot, reach.toe, 1.0, reach.toe_off_max, reach, on)
                 tw = t[window]
-                best = _fit(
-                    need,
-                    tw,
-                    reach.toe_off_max,
-                    _candidates(t0, _first_need(tw, need, a.lift_time)),
-                    t0,
-                    Roll(side, "toe_off", reach.toe, 1.0, t0, t_peak, t_end, a),
-                    "t_start",
-                )
+                template = Roll(side, "toe_off", reach.toe, 1.0, t0, t_peak, t_end, a)
+                best: Roll | None
+                if t_toe is not None:
+                    # toe rocker: the pivot is on the toe edge from t0 on (the heel lifts), so the
+                    # roll starts there, by at least rocker_min
+                    peak = _peak(need, template.profile(tw)[0], reach.toe_off_max)
+                    best = replace(template, pitch=max(peak, reach.rocker_min))
+                else:
+                    best = _fit(
+                        need,
+                        tw,
+                        reach.toe_off_max,
+                        _candidates(t0, _first_need(tw, need, a.lift_time)),
+                        t0,
+                        template,
+                        "t_start",
+                    )
                 if best is not None:
                     rolls.append(best)
                 # in the air the ankle counts too: a flat sole far behind the hip early in the
@@ -220,26 +239,37 @@ def plan_rolls(
                 continue
             rear = trailing[-1]
             t1 = rear.lift_time if rear.lift_time is not None else t[-1]
+            t_heel = rockers.get((b.step, "heel")) if b.step is not None else None
+            if t_heel is not None:
+                t1 = max(t1, t_heel)
             t_start = b.land_time - reach.strike_swing * swing
             window = (t >= t_start) & (t <= t1)
             if not np.any(window) or t1 <= b.land_time:
                 continue
-            down = rear.position[2] - b.position[2] > STEP_DOWN
+            down = t_heel is None and rear.position[2] - b.position[2] > STEP_DOWN
             edge, direction = (reach.toe, 1.0) if down else (-reach.heel, -1.0)
             pos, rot, on = flat[side][0][window], flat[side][1][window], flat[side][2][window]
             need = least_pitch(hips(com[window], side, reach), pos, rot, edge, direction, reach.strike_max, reach, on)
             tw = t[window]
-            best = _fit(
-                need,
-                tw,
-                reach.strike_max,
-                _candidates(t1, _last_need(tw, need, b.land_time)),
-                t1,
-                Roll(side, "strike", edge, direction, t_start, b.land_time, t1, b),
-                "t_end",
-            )
-            if best is not None:
-                rolls.append(best)
+            template = Roll(side, "strike", edge, direction, t_start, b.land_time, t1, b)
+            strike: Roll | None
+            if t_heel is not None:
+                # heel rocker: the pivot is on the heel edge until t_heel, so the foot is flat
+                # again only then, by at least rocker_min
+                peak = _peak(need, np.abs(template.profile(tw)[0]), reach.strike_max)
+                strike = replace(template, pitch=-max(peak, reach.rocker_min))
+            else:
+                strike = _fit(
+                    need,
+                    tw,
+                    reach.strike_max,
+                    _candidates(t1, _last_need(tw, need, b.land_time)),
+                    t1,
+                    template,
+                    "t_end",
+                )
+            if strike is not None:
+                rolls.append(strike)
     return rolls
 
 

@@ -41,6 +41,10 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
     toe_off_swing = 0.5            # share of the swing by which the toe-off pitch is back at 0
     strike_swing = 0.3             # share of the swing in which the strike pitch builds up
     rolling = true                 # false: report the reach only, feet stay flat
+    rockers = false                # true: the pendulum's pivot follows the sole's rockers: the
+                                   # heel edge after a heel strike until the CoM passes it, the
+                                   # toe edge once the CoM passes it (the heel lifts)
+    rocker_min_deg = 10.0          # the least pitch of a rocker's roll (more where the leg needs it)
 
     [initial]                      # CoM lateral state as it crosses the first step's apex
     com_y = 0.0
@@ -286,6 +290,12 @@ class ReachSpec:
         toe_off_swing: share of the swing by which a toe-off pitch is back at zero.
         strike_swing: share of the swing over which a strike pitch builds up.
         rolling: plan toe-off and strikes; False: feet stay flat, the reach is only reported.
+        rockers: the single-support pendulum turns about the heel edge after a heel strike until
+            the CoM passes that edge, and about the toe edge once the CoM passes it
+            (:class:`planner.motion.Rocker`), the foot rolling on that edge meanwhile: the
+            strike lasts into single support and the toe-off starts there (the heel lifts);
+            needs ``rolling`` and the exact integrator.
+        rocker_min: the least pitch of a rocker's roll, rad (more where the leg needs it).
     """
 
     thigh: float = REFERENCE_BODY.thigh
@@ -310,6 +320,8 @@ class ReachSpec:
     toe_off_swing: float = 0.5
     strike_swing: float = 0.3
     rolling: bool = True
+    rockers: bool = False
+    rocker_min: float = math.radians(10.0)
 
 
 _REACH_LENGTHS = (
@@ -332,6 +344,7 @@ _REACH_ANGLES = (
     "ankle_margin",
     "toe_off_max",
     "strike_max",
+    "rocker_min",
 )
 _REACH_KEYS = (
     *_REACH_LENGTHS,
@@ -342,6 +355,7 @@ _REACH_KEYS = (
     "toe_off_swing",
     "strike_swing",
     "rolling",
+    "rockers",
 )
 
 
@@ -627,6 +641,8 @@ def spec_from_dict(raw: Mapping[str, Any], source: str = "") -> GaitSpec:
         )
     if com_surface == "reach" and surface:
         r.problem("com_surface", com_surface, '"fixed" with explicit [[surface]] vertices', "drop one of the two")
+    if reach is not None and reach.rockers and method != "exact":
+        r.problem("reach.rockers", True, 'false with integrator.method = "paper"', 'use integrator.method = "exact"')
     steps = _read_steps(r, raw, explicit_terrain=bool(terrain))
     if steps and start.foot_x is not None and start.foot_x >= steps[0].x:
         r.problem(
@@ -702,11 +718,12 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
         values[key] = getattr(d, key) if deg is None else math.radians(deg)
     for key in ("toe_off_peak", "toe_off_swing", "strike_swing"):
         values[key] = r.number(t, key, "reach", getattr(d, key), lo=0.0, hi=1.0, lo_open=key != "toe_off_peak")
-    rolling = t.get("rolling", True)
-    if not isinstance(rolling, bool):
-        r.problem("reach.rolling", rolling, "true or false")
-        rolling = True
-    values["rolling"] = rolling
+    for key, default in (("rolling", True), ("rockers", False)):
+        flag = t.get(key, default)
+        if not isinstance(flag, bool):
+            r.problem(f"reach.{key}", flag, "true or false")
+            flag = default
+        values[key] = flag
     if any(v is None for k, v in values.items() if k != "nominal_height"):
         return None
     out = ReachSpec(**values)
@@ -719,6 +736,15 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
     if out.nominal_height is not None and out.nominal_height < out.least_height:
         r.problem(
             "reach.nominal_height", out.nominal_height, f"a number >= reach.least_height = {out.least_height:g} m"
+        )
+    if out.rockers and not out.rolling:
+        r.problem("reach.rockers", True, "false when reach.rolling is false", "a rocker is a roll of the foot")
+    if out.rocker_min > min(out.toe_off_max, out.strike_max):
+        r.problem(
+            "reach.rocker_min_deg",
+            math.degrees(out.rocker_min),
+            f"at most reach.toe_off_max_deg and reach.strike_max_deg = "
+            f"{math.degrees(min(out.toe_off_max, out.strike_max)):g}",
         )
     if out.ankle_margin >= min(out.dorsiflexion, out.plantarflexion):
         r.problem("reach.ankle_margin_deg", math.degrees(out.ankle_margin), "less than both ankle limits")
@@ -996,7 +1022,9 @@ def spec_to_dict(spec: GaitSpec) -> dict[str, Any]:
             reach["nominal_height"] = rs.nominal_height
         reach["least_height"] = rs.least_height
         reach.update({f"{k}_deg": degrees_exact(getattr(rs, k)) for k in _REACH_ANGLES})
-        reach.update({k: getattr(rs, k) for k in ("toe_off_peak", "toe_off_swing", "strike_swing", "rolling")})
+        reach.update(
+            {k: getattr(rs, k) for k in ("toe_off_peak", "toe_off_swing", "strike_swing", "rolling", "rockers")}
+        )
         out["reach"] = reach
     out["steps"] = [
         _drop_none(

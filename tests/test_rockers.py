@@ -1,0 +1,134 @@
+"""The sole's rockers: the single-support pivot on the heel edge after a heel strike and on the toe
+edge once the heel lifts (planner.motion.Rocker, reach.rockers)."""
+
+from __future__ import annotations
+
+import itertools
+import json
+
+import numpy as np
+import pytest
+
+import planner
+from planner.motion import Rocker, StepMotion
+from planner.plan import ContactMode
+from planner.presets import build_preset
+from planner.side import Side
+from planner.spec import SpecError, spec_from_dict, spec_to_dict
+from planner.surface import CoMSurface
+from tests.tolerances import EXACT
+
+G = 9.81
+H = 0.9  # m, a level surface above a foot at z = 0
+TOE = 0.12  # m
+
+
+def _level(toe: Rocker | None = None, heel: Rocker | None = None) -> StepMotion:
+    surface = CoMSurface.build([(-2.0, H), (2.0, H)], 0.0)
+    return StepMotion(surface, 0.0, 0.0, 0.6, G, -0.4, 0.5, heel=heel, toe=toe)
+
+
+def test_past_the_toe_edge_the_pendulum_turns_about_the_toe_and_the_velocity_stays_continuous():
+    m = _level(toe=Rocker(TOE, TOE, 0.0))
+    plain = _level()
+    w = G / H
+    # behind the edge: the sole centre's orbital energy (Eq. 10 on a level surface)
+    for x in (-0.3, 0.05, 0.11):
+        assert m.w(x) == pytest.approx(0.36 + w * x * x, abs=EXACT)
+        assert m.w(x) == pytest.approx(plain.w(x), abs=EXACT)
+    # past it: the toe's, continuous at the edge
+    w_edge = 0.36 + w * TOE**2
+    for x in (0.2, 0.45):
+        assert m.w(x) == pytest.approx(w_edge + w * (x - TOE) ** 2, abs=EXACT)
+    assert m.accel(TOE - 1e-9) == pytest.approx(w * TOE, abs=1e-6)
+    assert m.accel(TOE + 1e-9) == pytest.approx(0.0, abs=1e-6)
+    # the forward half is slower than without the rocker, the backward one unchanged
+    assert m.duration(0.0, 0.45) > plain.duration(0.0, 0.45) + 0.01
+    assert m.duration(-0.4, 0.0) == pytest.approx(plain.duration(-0.4, 0.0), abs=EXACT)
+    # samples follow the same curve: x, xdot, xddot consistent with the phase curve
+    tau = np.linspace(0.0, m.duration(0.0, 0.45), 40)
+    s = m.sample(0.0, 0.45, tau, (0.05, 0.0))
+    np.testing.assert_allclose(s["xd"] ** 2, [m.w(x) for x in s["x"]], atol=1e-9)
+    past = s["x"] > TOE
+    np.testing.assert_allclose(s["xdd"][past], w * (s["x"][past] - TOE), atol=1e-9)
+
+
+def test_heel_and_toe_rockers_mirror_each_other_so_both_halves_of_a_step_take_as_long():
+    m = _level(toe=Rocker(TOE, TOE, 0.0), heel=Rocker(-TOE, -TOE, 0.0))
+    assert m.duration(-0.35, 0.0) == pytest.approx(m.duration(0.0, 0.35), abs=EXACT)
+    # on a level surface Eq. 13's map depends only on the time taken: the same for both halves
+    np.testing.assert_allclose(m.lateral_map(-0.35, 0.0), m.lateral_map(0.0, 0.35), atol=1e-12)
+    # behind the heel edge the pivot is the heel's
+    assert m.accel(-0.3) == pytest.approx(G / H * (-0.3 + TOE), abs=1e-9)
+    with pytest.raises(ValueError, match="toe rocker"):
+        _level(toe=Rocker(-0.1, -0.1, 0.0))
+
+
+_LONG = {
+    "step_length": "0.5",
+    "com_height": "1.0",
+    "reach.rolling": "true",
+    "com_surface": '"reach"',
+}
+
+
+def _plan(**extra: str) -> planner.Plan:
+    return planner.plan(build_preset("flat", overrides={**_LONG, **extra}))
+
+
+def test_with_rockers_the_stance_foot_is_on_its_heel_then_flat_then_on_its_toe_and_the_gait_stays_periodic():
+    p = _plan(**{"reach.rockers": "true"})
+    tr = p.trajectory
+    assert tr is not None
+    inner = p.steps[1:-2]  # the first and last steps have one rocker each (and the stop its own surface)
+    widths = [abs(a.cop[1] - b.cop[1]) for a, b in itertools.pairwise(inner)]
+    assert max(widths) - min(widths) < 1e-6  # the lateral gait of Eq. 18 stays periodic
+    assert p.steps[0].heel_rocker is None and p.steps[-1].toe_rocker is None
+    for k, step in enumerate(p.steps[:-1]):
+        assert step.toe_rocker is not None
+        t_toe, edge = step.toe_rocker
+        assert edge[0] == pytest.approx(step.cop[0] + p.spec.reach.toe, abs=1e-12)
+        hold = next(f for f in p.footholds if f.step == k)
+        assert hold.lift_time is not None
+        foot = tr.feet[step.foot]
+        other = tr.feet[step.foot.other]
+        i0, i1 = int(np.searchsorted(tr.t, t_toe)) + 1, int(np.searchsorted(tr.t, hold.lift_time))
+        assert np.all(foot.mode[i0:i1] == ContactMode.TOE)
+        assert not np.all(other.contact[i0:i1])  # the heel lifts in single support
+        # the CoM there follows the pendulum about the toe edge (Eq. 10 about the new pivot)
+        ss = np.arange(i0, i1)[~other.contact[i0:i1]]
+        om2 = p.spec.gravity / (float(p.surface.z(edge[0])) - edge[2])
+        np.testing.assert_allclose(tr.com_acceleration[ss, 0], om2 * (tr.com[ss, 0] - edge[0]), atol=1e-6)
+        if k > 0:
+            assert step.heel_rocker is not None
+            t_heel, _ = step.heel_rocker
+            j0, j1 = int(np.searchsorted(tr.t, hold.land_time)) + 1, int(np.searchsorted(tr.t, t_heel))
+            assert np.all(foot.mode[j0:j1] == ContactMode.HEEL)
+            assert foot.mode[j1 + 1] == ContactMode.FLAT
+    d = json.loads(p.to_json())
+    assert set(d["steps"][1]["toe_rocker"]) == {"time", "cop"} and d["steps"][0]["heel_rocker"] is None
+
+
+def test_without_rockers_the_single_support_foot_is_flat():
+    p = _plan()
+    tr = p.trajectory
+    assert tr is not None
+    assert all(s.heel_rocker is None and s.toe_rocker is None for s in p.steps)
+    for side in Side:
+        single = ~tr.feet[side.other].contact & tr.feet[side].contact
+        assert np.all(tr.feet[side].mode[single] == ContactMode.FLAT)
+
+
+def test_rockers_need_rolling_and_the_exact_integrator():
+    base = spec_to_dict(build_preset("flat", overrides=_LONG))
+    with pytest.raises(SpecError, match=r"reach\.rockers"):
+        spec_from_dict({**base, "reach": {**base["reach"], "rockers": True, "rolling": False}})
+    with pytest.raises(SpecError, match=r"reach\.rockers"):
+        spec_from_dict({**base, "reach": {**base["reach"], "rockers": True}, "integrator": {"method": "paper"}})
+    with pytest.raises(SpecError, match=r"reach\.rocker_min_deg"):
+        spec_from_dict({**base, "reach": {**base["reach"], "rockers": True, "rocker_min_deg": 40.0}})
+    with pytest.raises(SpecError, match=r"reach\.rockers"):
+        spec_from_dict({**base, "reach": {**base["reach"], "rockers": "yes"}})
+    ok = spec_from_dict({**base, "reach": {**base["reach"], "rockers": True}})
+    assert ok.reach is not None and ok.reach.rockers
+    assert spec_from_dict(spec_to_dict(ok)) == ok
