@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from planner import reach_band
 from planner.budget import MEMORY_LIMIT, check_plan_size, samples
 from planner.errors import PlanError
 from planner.lateral import LateralSearchResult, search_lateral
@@ -135,7 +136,8 @@ class _Planner:
 
     def rockers(self, k: int, y: float) -> tuple[Rocker | None, Rocker | None]:
         """Step k's heel and toe rockers (``reach.rockers``, :class:`planner.motion.Rocker`): the
-        pivot is the edge's midpoint while the CoM is behind the heel edge or past the toe edge.
+        pivot is the edge's midpoint while the CoM is behind the heel edge or past the toe edge
+        (moved ``rocker_lead`` inside the edge: the heel lifts before the CoM is over the toes).
 
         Rockers come in pairs across every transition, step k's toe with step k+1's heel, so that
         the two halves of the phase curves around it stay alike (a toe rocker alone slows the
@@ -153,7 +155,8 @@ class _Planner:
 
         def at(edge: float) -> Rocker:
             x_e = self.xs[k] + edge * float(axis[0])
-            return Rocker(x_e, x_e, z + edge * float(axis[2]))
+            lead = math.copysign(r.rocker_lead, edge)  # the pivot moves this far inside the edge
+            return Rocker(x_e - lead, x_e, z + edge * float(axis[2]))
 
         heel = at(-r.heel) if k > 0 else None
         toe = at(r.toe) if k < len(self.xs) - 1 else None
@@ -470,7 +473,7 @@ class _Planner:
         reach: tuple[StepReach, ...] = ()
         if spec.reach is not None:
             self.legs = sample_legs(traj, spec.reach)
-            rolls = [(r.kind, r.t_peak, r.pitch) for r in self.rolls]
+            rolls = [(r.kind, r.t_top, r.pitch) for r in self.rolls]
             reach = step_reach(traj, footholds, len(self.steps), rolls, spec.reach, self.legs)
         return Plan(
             spec=spec,
@@ -597,6 +600,42 @@ def _plan_within_reach(spec: GaitSpec, memory_limit: float) -> Plan:
             return replace(result, info={**result.info, "reach_passes": passes})
 
 
+def _plan_within_band(spec: GaitSpec, memory_limit: float) -> Plan:
+    """Plan on the ``"reach"`` surface fitted to the legs' band (:mod:`planner.reach_band`): plan,
+    fit, repeat; the pass with the fewest steps out of reach (then the least shortfall) is kept.
+    """
+    r = spec.reach
+    assert r is not None
+    fit = reach_band.BandSurface.from_skeleton(ReachSurface.initial(spec, terrain_from_spec(spec)))
+    best: tuple[tuple[int, float], Plan] | None = None
+    passes = 0
+    while True:
+        planner = _Planner(spec, memory_limit, fit.surface())
+        try:
+            result = planner.run()
+        except PlanError as exc:
+            if best is not None:  # a later pass failed: keep the best earlier one
+                break
+            if planner.steps and exc.partial is None:
+                exc.partial = planner.partial(exc)
+            raise
+        passes += 1
+        assert result.trajectory is not None
+        score = (sum(not x.ok for x in result.reach), reach_band.shortfall(result.trajectory, r))
+        if best is None or score < best[0]:
+            best = (score, result)
+        if score[0] == 0 or passes >= reach_band.MAX_PASSES:
+            break
+        x, lo, hi = reach_band.bands(result.trajectory, planner.rolls, r)
+        v = reach_band.fit_heights(fit.x, fit.floor, fit.ceiling, x, lo, hi, fit.blend)
+        moved = float(np.max(np.abs(v - fit.v)))
+        fit.v = v
+        if moved < reach_band.CONVERGED:
+            break
+    assert best is not None
+    return replace(best[1], info={**best[1].info, "reach_passes": passes})
+
+
 def plan(spec: GaitSpec, *, memory_limit: float = MEMORY_LIMIT) -> Plan:
     """Plan a 3D gait for ``spec``.
 
@@ -613,6 +652,9 @@ def plan(spec: GaitSpec, *, memory_limit: float = MEMORY_LIMIT) -> Plan:
     planner: _Planner | None = None
     try:
         if spec.com_surface == "reach":
+            assert spec.reach is not None
+            if spec.reach.surface_fit == "band":
+                return _plan_within_band(spec, memory_limit)
             return _plan_within_reach(spec, memory_limit)
         planner = _Planner(spec, memory_limit)
         return planner.run()

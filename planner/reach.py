@@ -71,7 +71,9 @@ def leg(hip: FloatArray, ankle: FloatArray, rotation: FloatArray, r: ReachSpec) 
     return reach_length(r) - d, lean + beta
 
 
-def rolled(position: FloatArray, rotation: FloatArray, edge: float, pitch: FloatArray) -> tuple[FloatArray, FloatArray]:
+def rolled(
+    position: FloatArray, rotation: FloatArray, edge: float | FloatArray, pitch: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     r"""Sole poses of soles (N, 3), (N, 3, 3) rolled by ``pitch`` (N,) (about the sole's y axis,
     positive toes-down) about the edge ``edge`` m ahead of the sole centre (the toe: ``toe``; the
     heel: ``-heel``), the edge staying put.

@@ -57,6 +57,7 @@ class ReachSurface:
         drop: per segment, how far its mid vertex lies below the line of its base vertices, m.
         least: the least CoM height above the footholds, m.
         blend: corner blend width, m.
+        top: the first pass's base vertex heights (the highest the band fit may take), m.
     """
 
     xs: list[float]
@@ -65,6 +66,7 @@ class ReachSurface:
     drop: list[float]
     least: float
     blend: float
+    top: list[float]
 
     @classmethod
     def initial(cls, spec: GaitSpec, terrain: Terrain) -> ReachSurface:
@@ -83,14 +85,8 @@ class ReachSurface:
             (z_at[-1] + terrain.height_at(stop_x, 0.0)) / 2,
         ]
         heights = [h] + [min(h, apex)] * len(xs_steps) + [h]
-        return cls(
-            xs,
-            ref,
-            [a + b for a, b in zip(ref, heights, strict=True)],
-            [0.0] * (len(xs) - 1),
-            max(r.least_height, 0.0),
-            spec.surface_blend,
-        )
+        z = [a + b for a, b in zip(ref, heights, strict=True)]
+        return cls(xs, ref, z, [0.0] * (len(xs) - 1), max(r.least_height, 0.0), spec.surface_blend, list(z))
 
     def has_mid(self, i: int) -> bool:
         """Whether segment i has a mid vertex (it is at least two blends long)."""
@@ -106,11 +102,45 @@ class ReachSurface:
                 out.append((xm, 0.5 * (z + self.z[i + 1]) - self.drop[i]))
         return out
 
+    def blend_width(self) -> float:
+        """The corner blend: ``blend``, narrowed to the shortest segment."""
+        v = self.vertices()
+        return min(self.blend, *(b[0] - a[0] for a, b in itertools.pairwise(v)))
+
     def surface(self) -> CoMSurface:
         """The surface of the current vertices; the blend is narrowed to the shortest segment."""
-        v = self.vertices()
-        shortest = min(b[0] - a[0] for a, b in itertools.pairwise(v))
-        return CoMSurface.build(v, min(self.blend, shortest))
+        return CoMSurface.build(self.vertices(), self.blend_width())
+
+    def bounds(self) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """(x, floor, ceiling) of every vertex of :meth:`vertices`: the least height above the
+        footholds, and the first pass's height (the band fit, :mod:`planner.reach_band`, moves
+        the vertices between the two).
+        """
+        xs, lo, top = [], [], []
+        for i, (x, ref) in enumerate(zip(self.xs, self.ref, strict=True)):
+            xs.append(x)
+            lo.append(ref + self.least)
+            top.append(self.top[i])
+            if i < len(self.xs) - 1 and self.has_mid(i):
+                xs.append(0.5 * (x + self.xs[i + 1]))
+                lo.append(0.5 * (ref + self.ref[i + 1]) + self.least)
+                top.append(0.5 * (self.top[i] + self.top[i + 1]))
+        return np.array(xs), np.array(lo), np.maximum(np.array(top), np.array(lo))
+
+    def set_heights(self, v: FloatArray) -> None:
+        """Take every vertex height of :meth:`vertices` from ``v`` (the band fit's)."""
+        j = 0
+        for i in range(len(self.xs)):
+            self.z[i] = float(v[j])
+            j += 1
+            if i < len(self.xs) - 1 and self.has_mid(i):
+                j += 1
+        j = 0
+        for i in range(len(self.xs)):
+            j += 1
+            if i < len(self.xs) - 1 and self.has_mid(i):
+                self.drop[i] = 0.5 * (self.z[i] + self.z[i + 1]) - float(v[j])
+                j += 1
 
     def lower(self, x: FloatArray, dz: FloatArray) -> bool:
         """Lower the vertices for drops ``dz`` needed at CoM x (module docstring); False when the

@@ -70,9 +70,11 @@ class Roll:
         edge: the edge's x ahead of the sole centre, m (toe > 0, heel < 0).
         pitch: the peak pitch P, rad (> 0 toes down, < 0 toes up).
         t_start, t_peak, t_end: the profile rises on [t_start, t_peak] and falls on
-            [t_peak, t_end], s; t_peak is in the early swing (toe-off, swing) or the touchdown
+            [t_hold, t_end], s; t_peak is in the early swing (toe-off, swing) or the touchdown
             (strike).
         foothold: the foothold the foot rolls on (lifts from or lands on).
+        t_hold: the pitch stays at its peak on [t_peak, t_hold] (a toe rocker's toe-off, whose
+            pitch may rise before lift-off); ``None``: t_peak, no plateau.
     """
 
     foot: Side
@@ -83,20 +85,29 @@ class Roll:
     t_peak: float
     t_end: float
     foothold: Foothold
+    t_hold: float | None = None
+
+    @property
+    def t_top(self) -> float:
+        """When the pitch starts to fall from its peak, s."""
+        return self.t_peak if self.t_hold is None else self.t_hold
 
     def profile(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """p, dp/dt, d2p/dt2 at times t (zero outside [t_start, t_end])."""
         t = np.asarray(t, dtype=float)
         p, dp, ddp = np.zeros_like(t), np.zeros_like(t), np.zeros_like(t)
+        top = self.t_top
         rise = (t >= self.t_start) & (t <= self.t_peak)
-        fall = (t > self.t_peak) & (t <= self.t_end)
+        fall = (t > top) & (t <= self.t_end)
         if self.t_peak > self.t_start:
             span = self.t_peak - self.t_start
             s, ds, dds = min_jerk((t[rise] - self.t_start) / span)
             p[rise], dp[rise], ddp[rise] = self.pitch * s, self.pitch * ds / span, self.pitch * dds / span**2
-        if self.t_end > self.t_peak:
-            span = self.t_end - self.t_peak
-            s, ds, dds = min_jerk((t[fall] - self.t_peak) / span)
+        if top > self.t_peak:
+            p[(t > self.t_peak) & (t <= top)] = self.pitch
+        if self.t_end > top:
+            span = self.t_end - top
+            s, ds, dds = min_jerk((t[fall] - top) / span)
             p[fall], dp[fall], ddp[fall] = self.pitch * (1 - s), -self.pitch * ds / span, -self.pitch * dds / span**2
         return p, dp, ddp
 
@@ -129,6 +140,32 @@ def _last_need(t: FloatArray, need: FloatArray, land: float) -> float:
 def _candidates(bound: float, need: float) -> FloatArray:
     """Roll starts (or ends) from the one nearest the need's onset (or end) back to ``bound``."""
     return np.linspace(need, bound, _CANDIDATES)
+
+
+MIN_RISE = 0.15  # s, the fastest a toe rocker's toe-off reaches its peak
+
+
+def rise_candidates(template: Roll) -> FloatArray:
+    """A toe rocker's toe-off peak times tried, from the latest (the template's) to the fastest."""
+    fastest = min(template.t_start + MIN_RISE, template.t_peak)
+    return np.linspace(template.t_peak, fastest, _CANDIDATES)
+
+
+def _fit_rise(need: FloatArray, t: FloatArray, template: Roll, reach: ReachSpec) -> Roll:
+    """A toe rocker's toe-off: ``template`` with the latest peak time whose least covering pitch
+    covers ``need`` (the pitch then holds until the template's peak time), at least
+    ``rocker_min``; the fastest rise at the cap when none does.
+    """
+    cap = reach.toe_off_max
+    last = template
+    for t_peak in rise_candidates(template).tolist():
+        trial = replace(template, pitch=1.0, t_peak=t_peak, t_hold=template.t_peak)
+        shape = trial.profile(t)[0]
+        peak = _peak(need, shape, cap)
+        last = replace(trial, pitch=max(peak, reach.rocker_min))
+        if np.all(peak * shape >= need - _TINY):
+            return last
+    return replace(last, pitch=cap)
 
 
 def _fit(
@@ -206,9 +243,10 @@ def plan_rolls(
                 best: Roll | None
                 if t_toe is not None:
                     # toe rocker: the pivot is on the toe edge from t0 on (the heel lifts), so the
-                    # roll starts there, by at least rocker_min
-                    peak = _peak(need, template.profile(tw)[0], reach.toe_off_max)
-                    best = replace(template, pitch=max(peak, reach.rocker_min))
+                    # roll starts there, by at least rocker_min; it reaches its peak as late as
+                    # the need allows (at the latest in the early swing, at the earliest
+                    # MIN_RISE after t0) and holds it until then
+                    best = _fit_rise(need, tw, template, reach)
                 else:
                     best = _fit(
                         need,
@@ -239,14 +277,16 @@ def plan_rolls(
                 continue
             rear = trailing[-1]
             t1 = rear.lift_time if rear.lift_time is not None else t[-1]
-            t_heel = rockers.get((b.step, "heel")) if b.step is not None else None
+            down = rear.position[2] - b.position[2] > STEP_DOWN
+            # heel rocker: a heel strike lasts until the CoM passes the heel edge (after a toe
+            # strike on a step down the flat sole pushes on its heel edge meanwhile)
+            t_heel = rockers.get((b.step, "heel")) if b.step is not None and not down else None
             if t_heel is not None:
                 t1 = max(t1, t_heel)
             t_start = b.land_time - reach.strike_swing * swing
             window = (t >= t_start) & (t <= t1)
             if not np.any(window) or t1 <= b.land_time:
                 continue
-            down = t_heel is None and rear.position[2] - b.position[2] > STEP_DOWN
             edge, direction = (reach.toe, 1.0) if down else (-reach.heel, -1.0)
             pos, rot, on = flat[side][0][window], flat[side][1][window], flat[side][2][window]
             need = least_pitch(hips(com[window], side, reach), pos, rot, edge, direction, reach.strike_max, reach, on)

@@ -45,6 +45,11 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
                                    # heel edge after a heel strike until the CoM passes it, the
                                    # toe edge once the CoM passes it (the heel lifts)
     rocker_min_deg = 10.0          # the least pitch of a rocker's roll (more where the leg needs it)
+    rocker_lead = 0.0              # m: the heel lifts when the CoM is this far behind the toe edge
+                                   # (and the heel rocker ends this far ahead of the heel edge)
+    surface_fit = "lower"          # how the "reach" surface is fitted: "lower" (lowered where a
+                                   # leg is short) or "band" (the highest smooth surface inside
+                                   # the heights both legs and ankles allow)
 
     [initial]                      # CoM lateral state as it crosses the first step's apex
     com_y = 0.0
@@ -296,6 +301,13 @@ class ReachSpec:
             strike lasts into single support and the toe-off starts there (the heel lifts);
             needs ``rolling`` and the exact integrator.
         rocker_min: the least pitch of a rocker's roll, rad (more where the leg needs it).
+        rocker_lead: the heel lifts when the CoM is this far behind the toe edge, and the heel
+            rocker ends this far ahead of the heel edge, m (0: over the edges; more lifts the
+            heel earlier, the toe's pivot then braking the CoM until it passes the toe).
+        surface_fit: how the ``"reach"`` surface is fitted: ``"lower"`` lowers it where a leg is
+            short (:mod:`planner.reach_surface`), ``"band"`` takes the highest smooth surface
+            inside the CoM heights both legs' reach and both ankles' limits allow
+            (:mod:`planner.reach_band`).
     """
 
     thigh: float = REFERENCE_BODY.thigh
@@ -322,6 +334,8 @@ class ReachSpec:
     rolling: bool = True
     rockers: bool = False
     rocker_min: float = math.radians(10.0)
+    rocker_lead: float = 0.0
+    surface_fit: str = "lower"
 
 
 _REACH_LENGTHS = (
@@ -356,7 +370,10 @@ _REACH_KEYS = (
     "strike_swing",
     "rolling",
     "rockers",
+    "surface_fit",
+    "rocker_lead",
 )
+SURFACE_FITS = ("lower", "band")
 
 
 @dataclass(frozen=True)
@@ -705,6 +722,7 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
             lo_open=not signed and key != "margin",
             unit="m",
         )
+    values["rocker_lead"] = r.number(t, "rocker_lead", "reach", d.rocker_lead, lo=0.0, hi=MAX_REACH_LENGTH, unit="m")
     values["nominal_height"] = r.number(
         t, "nominal_height", "reach", None, lo=0.0, hi=MAX_COM_HEIGHT, lo_open=True, unit="m"
     )
@@ -718,6 +736,11 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
         values[key] = getattr(d, key) if deg is None else math.radians(deg)
     for key in ("toe_off_peak", "toe_off_swing", "strike_swing"):
         values[key] = r.number(t, key, "reach", getattr(d, key), lo=0.0, hi=1.0, lo_open=key != "toe_off_peak")
+    fit = t.get("surface_fit", "lower")
+    if fit not in SURFACE_FITS:
+        r.problem("reach.surface_fit", fit, "one of " + ", ".join(repr(f) for f in SURFACE_FITS))
+        fit = "lower"
+    values["surface_fit"] = fit
     for key, default in (("rolling", True), ("rockers", False)):
         flag = t.get(key, default)
         if not isinstance(flag, bool):
@@ -739,6 +762,13 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
         )
     if out.rockers and not out.rolling:
         r.problem("reach.rockers", True, "false when reach.rolling is false", "a rocker is a roll of the foot")
+    if out.rocker_lead >= min(out.toe, out.heel):
+        r.problem(
+            "reach.rocker_lead",
+            out.rocker_lead,
+            f"less than reach.toe and reach.heel (min {min(out.toe, out.heel):g} m)",
+            "the pivot moves inside the sole",
+        )
     if out.rocker_min > min(out.toe_off_max, out.strike_max):
         r.problem(
             "reach.rocker_min_deg",
@@ -1023,7 +1053,18 @@ def spec_to_dict(spec: GaitSpec) -> dict[str, Any]:
         reach["least_height"] = rs.least_height
         reach.update({f"{k}_deg": degrees_exact(getattr(rs, k)) for k in _REACH_ANGLES})
         reach.update(
-            {k: getattr(rs, k) for k in ("toe_off_peak", "toe_off_swing", "strike_swing", "rolling", "rockers")}
+            {
+                k: getattr(rs, k)
+                for k in (
+                    "toe_off_peak",
+                    "toe_off_swing",
+                    "strike_swing",
+                    "rolling",
+                    "rockers",
+                    "surface_fit",
+                    "rocker_lead",
+                )
+            }
         )
         out["reach"] = reach
     out["steps"] = [

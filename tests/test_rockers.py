@@ -13,6 +13,7 @@ import planner
 from planner.motion import Rocker, StepMotion
 from planner.plan import ContactMode
 from planner.presets import build_preset
+from planner.rotations import matrices_from_quats
 from planner.side import Side
 from planner.spec import SpecError, spec_from_dict, spec_to_dict
 from planner.surface import CoMSurface
@@ -131,4 +132,83 @@ def test_rockers_need_rolling_and_the_exact_integrator():
         spec_from_dict({**base, "reach": {**base["reach"], "rockers": "yes"}})
     ok = spec_from_dict({**base, "reach": {**base["reach"], "rockers": True}})
     assert ok.reach is not None and ok.reach.rockers
+    assert spec_from_dict(spec_to_dict(ok)) == ok
+
+
+# -- the band fit of the reach surface (planner.reach_band) -----------------------------------
+
+
+def test_the_blended_surface_is_linear_in_its_vertex_heights():
+    from planner.reach_band import surface_basis
+
+    rng = np.random.default_rng(3)
+    vx = np.array([0.0, 0.3, 0.6, 0.9, 1.2, 1.5])
+    x = np.linspace(0.0, 1.5, 301)
+    basis = surface_basis(vx, 0.1, x)
+    for _ in range(3):
+        v = 1.0 + 0.1 * rng.normal(size=len(vx))
+        z = CoMSurface.build(list(zip(vx.tolist(), v.tolist(), strict=True)), 0.1).z(x)
+        np.testing.assert_allclose(basis @ v, z, atol=1e-12)
+
+
+def test_the_band_fit_is_as_high_as_the_band_allows_and_inside_it():
+    from planner.reach_band import fit_heights
+
+    vx = np.linspace(0.0, 2.4, 9)
+    x = np.linspace(0.0, 2.4, 241)
+    hi = np.where(np.abs(x - 1.2) < 0.3, 0.85, np.inf)  # a dip the surface must go under
+    lo = np.full(len(x), 0.8)
+    v = fit_heights(vx, np.full(9, 0.7), np.full(9, 1.0), x, lo, hi, 0.05)
+    z = CoMSurface.build(list(zip(vx.tolist(), v.tolist(), strict=True)), 0.05).z(x)
+    assert np.all(z <= hi + 1e-9) and np.all(z >= lo - 1e-9)
+    assert v[0] == pytest.approx(1.0) and v[-1] == pytest.approx(1.0)  # as high as allowed away from it
+    assert np.max(z[np.abs(x - 1.2) < 0.3]) == pytest.approx(0.85, abs=1e-9)  # and touching it there
+    # an empty band takes the least violation: here the middle of the two bounds is as good as any
+    v2 = fit_heights(vx, np.full(9, 0.7), np.full(9, 1.0), x, np.where(np.abs(x - 1.2) < 0.3, 0.9, 0.8), hi, 0.05)
+    assert np.all(np.isfinite(v2))
+
+
+def test_the_band_edges_are_where_a_leg_or_an_ankle_reaches_its_limit():
+    from planner.reach import ankles, hips, leg
+    from planner.reach_band import BAND_MARGIN, bands
+
+    p = _plan(**{"reach.rockers": "true", "reach.surface_fit": '"band"'})
+    tr = p.trajectory
+    r = p.spec.reach
+    assert tr is not None and r is not None
+    x, lo, _ = bands(tr, [], r, stride=50)
+    idx = np.arange(0, len(tr.t), 50)
+    checked = 0
+    for i, k in enumerate(idx):
+        feet = [s for s in Side if tr.feet[s].mode[k] == ContactMode.FLAT]
+        if len(feet) != 1 or not np.isfinite(lo[i]) or tr.feet[feet[0].other].mode[k] != ContactMode.SWING:
+            continue
+        side = feet[0]
+        foot = tr.feet[side]
+        rot = matrices_from_quats(foot.quat[k : k + 1])
+        com = tr.com[k : k + 1].copy()
+        com[0, 2] = lo[i] - BAND_MARGIN  # at the band's lower edge the flat stance ankle is at its limit
+        _, dorsi = leg(hips(com, side, r), ankles(foot.position[k : k + 1], rot, r), rot, r)
+        assert dorsi[0] == pytest.approx(r.dorsiflexion - r.ankle_margin, abs=2e-3)
+        checked += 1
+    assert checked > 3
+    assert np.all(x == tr.com[idx, 0])
+
+
+def test_on_the_paper_terrain_the_band_fit_with_rockers_leaves_fewer_steps_out_of_reach():
+    overrides = {"reach.rockers": "true", "reach.rocker_lead": "0.06"}
+    lowered = planner.plan(build_preset("inclined", seed=0, overrides=overrides))
+    band = planner.plan(build_preset("inclined", seed=0, overrides={**overrides, "reach.surface_fit": '"band"'}))
+    out = [sum(not x.ok for x in q.reach) for q in (lowered, band)]
+    assert out[1] < out[0] / 2, out
+
+
+def test_the_band_fit_and_the_rocker_lead_are_checked_spec_fields():
+    base = spec_to_dict(build_preset("flat", overrides=_LONG))
+    with pytest.raises(SpecError, match=r"reach\.surface_fit"):
+        spec_from_dict({**base, "reach": {**base["reach"], "surface_fit": "taut"}})
+    with pytest.raises(SpecError, match=r"reach\.rocker_lead"):
+        spec_from_dict({**base, "reach": {**base["reach"], "rocker_lead": 0.2}})
+    ok = spec_from_dict({**base, "reach": {**base["reach"], "surface_fit": "band", "rocker_lead": 0.05}})
+    assert ok.reach is not None and ok.reach.surface_fit == "band" and ok.reach.rocker_lead == 0.05
     assert spec_from_dict(spec_to_dict(ok)) == ok
