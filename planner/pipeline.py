@@ -20,6 +20,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner import reach_band
+from planner.body import SOLE_MARGIN
 from planner.budget import MEMORY_LIMIT, check_plan_size, samples
 from planner.errors import PlanError
 from planner.lateral import LateralSearchResult, search_lateral
@@ -44,7 +45,7 @@ from planner.plan import (
 from planner.quintic import Quintic
 from planner.reach import sample_legs, step_reach
 from planner.reach_surface import MAX_PASSES, ReachSurface, shortfalls
-from planner.rolling import Roll, apply_rolls, plan_rolls
+from planner.rolling import Roll, Support, apply_rolls, plan_rolls
 from planner.rotations import matrices_from_quats
 from planner.side import Side
 from planner.spec import GaitSpec
@@ -57,6 +58,7 @@ from planner.transition import find_transition
 FloatArray = NDArray[np.float64]
 
 DEFAULT_FIRST_WIDTH = 0.2  # m, first guess of the step width when there is no previous one
+MIN_HALF_WIDTH = 0.01  # m, the least half sole width the ZMP timing of toe-offs assumes
 
 Motion = SingleContactMotion
 
@@ -446,7 +448,7 @@ class _Planner:
             lateral_with_windows=float(np.max(np.abs(vxy[moving, 1]))),
         )
         footholds = self._footholds(windows, start_y, stop_y)
-        feet = self._feet(t, footholds, com)
+        feet = self._feet(t, footholds, com, com_a)
         start = Stance(
             foot=first.foot.other,
             position=footholds[0].position,
@@ -507,7 +509,9 @@ class _Planner:
         out.append(place(self.steps[-1].foot.other, self.stop_x, stop_y, self.t_junction_stop, None, None))
         return tuple(out)
 
-    def _feet(self, t: FloatArray, footholds: tuple[Foothold, ...], com: FloatArray) -> dict[Side, FootTrajectory]:
+    def _feet(
+        self, t: FloatArray, footholds: tuple[Foothold, ...], com: FloatArray, com_acceleration: FloatArray
+    ) -> dict[Side, FootTrajectory]:
         """Flat-foot sole trajectories (footholds and swings), then the rolls planned on them."""
         flat: dict[Side, tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.bool_]]] = {}
         for side in (Side.LEFT, Side.RIGHT):
@@ -556,7 +560,11 @@ class _Planner:
                 for which in ("heel", "toe")
                 if (h := self._rocker_at(k, which)) is not None
             }
-            self.rolls = plan_rolls(footholds, t, com, spec.reach, self.t_move, poses, rockers)
+            support = None
+            if spec.reach.rockers:  # time the other toe-offs by the plan's ZMP (planner.rolling)
+                half = max(0.5 * (spec.swing.sole_width - SOLE_MARGIN), MIN_HALF_WIDTH)
+                support = Support(com_acceleration, spec.gravity, half)
+            self.rolls = plan_rolls(footholds, t, com, spec.reach, self.t_move, poses, rockers, support)
         feet: dict[Side, FootTrajectory] = {}
         for side, (pos, quat, vel, acc, omega, contact) in flat.items():
             pitch, mode = apply_rolls(self.rolls, side, t, pos, quat, vel, acc, omega, contact)

@@ -52,10 +52,12 @@ from planner.rotations import matrices_from_quats, matrix_from_quat, quat_multip
 from planner.side import Side
 from planner.spec import ReachSpec
 from planner.swing import min_jerk
+from planner.zmp import hull_margin, zmp
 
 FloatArray = NDArray[np.float64]
 
 STEP_DOWN = 0.1  # m: a landing this far below the trailing foothold strikes toe first (IHMC's 0.10 m)
+ZMP_MARGIN = 0.005  # m the planned ZMP keeps inside the feet when a toe-off is timed by it
 _TINY = 1e-12  # rad, pitches below this are flat
 
 
@@ -195,6 +197,54 @@ def _fit(
     return fallback
 
 
+@dataclass(frozen=True)
+class Support:
+    """What timing a toe-off by the plan's ZMP needs (:func:`plan_rolls`).
+
+    Attributes:
+        acceleration: the CoM acceleration samples (N, 3), m/s^2.
+        gravity: g, m/s^2.
+        half_width: half the sole's width, m.
+    """
+
+    acceleration: FloatArray
+    gravity: float
+    half_width: float
+
+
+def _zmp_start(
+    side: Side,
+    window: NDArray[np.bool_],
+    t: FloatArray,
+    com: FloatArray,
+    flat: Mapping[Side, tuple[FloatArray, FloatArray, NDArray[np.bool_]]],
+    reach: ReachSpec,
+    support: Support,
+    lift: float,
+) -> float:
+    """The earliest toe-off start after which the plan's ZMP stays :data:`ZMP_MARGIN` inside the
+    support (this foot's toe edge and the other foot's sole while it stands) until ``lift``
+    (:mod:`planner.zmp`); the window's start if it always does.
+    """
+    idx = np.flatnonzero(window & (t <= lift) & flat[side][2])
+    if len(idx) == 0:
+        return float(t[window][0])
+    hw = support.half_width
+    toe = np.array([[reach.toe, hw, 0.0], [reach.toe, -hw, 0.0]])
+    sole = np.array([[reach.toe, hw, 0.0], [reach.toe, -hw, 0.0], [-reach.heel, hw, 0.0], [-reach.heel, -hw, 0.0]])
+    pos, rot = flat[side][0], flat[side][1]
+    opos, orot, oon = flat[side.other]
+    bad = []
+    for i in idx.tolist():
+        corners = pos[i] + toe @ rot[i].T
+        if oon[i]:
+            corners = np.vstack([corners, opos[i] + sole @ orot[i].T])
+        p = zmp(com[i : i + 1], support.acceleration[i : i + 1], np.array([corners[:, 2].mean()]), support.gravity)[0]
+        bad.append(hull_margin(p, corners[:, :2]) < ZMP_MARGIN)
+    late = idx[np.array(bad)]
+    return float(t[window][0]) if len(late) == 0 else float(min(t[late[-1]] + (t[1] - t[0]), lift))
+
+
 def plan_rolls(
     footholds: Sequence[Foothold],
     t: FloatArray,
@@ -203,6 +253,7 @@ def plan_rolls(
     t_move: float,
     flat: Mapping[Side, tuple[FloatArray, FloatArray, NDArray[np.bool_]]],
     rockers: Mapping[tuple[int, str], float] | None = None,
+    support: Support | None = None,
 ) -> list[Roll]:
     """The rolls of a plan (module docstring): its footholds in time order, the sample times, the
     CoM samples (N, 3), ``t_move``, when the start stance stops resting, and per side the flat
@@ -212,7 +263,10 @@ def plan_rolls(
     toe-off the ankle too: a flat sole far behind the hip early in the swing needs a dorsiflexion
     the ankle does not have). ``rockers`` maps (step, ``"heel"`` or ``"toe"``) to the time the CoM
     passes that step's rocker edge (``reach.rockers``): the toe-off then starts there and the
-    strike ends there, each by at least ``rocker_min``.
+    strike ends there, each by at least ``rocker_min``. With ``support`` a toe-off without a
+    rocker starts no earlier than the plan's ZMP allows (:func:`_zmp_start`): a foot on its toe
+    leaves the ZMP only its toe edge and the other sole, and the start stance's toe-off, timed by
+    the legs' reach alone, put the ZMP up to 55 mm outside the feet (0.6 m steps at 0.63 m/s).
     """
     rolls: list[Roll] = []
     rockers = rockers or {}
@@ -248,13 +302,16 @@ def plan_rolls(
                     # MIN_RISE after t0) and holds it until then
                     best = _fit_rise(need, tw, template, reach)
                 else:
+                    bound = t0
+                    if support is not None:
+                        bound = _zmp_start(side, window, t, com, flat, reach, support, a.lift_time)
                     best = _fit(
                         need,
                         tw,
                         reach.toe_off_max,
-                        _candidates(t0, _first_need(tw, need, a.lift_time)),
-                        t0,
-                        template,
+                        _candidates(bound, max(_first_need(tw, need, a.lift_time), bound)),
+                        bound,
+                        replace(template, t_start=bound),
                         "t_start",
                     )
                 if best is not None:
@@ -360,4 +417,4 @@ def apply_rolls(
     return pitch, mode
 
 
-__all__ = ["STEP_DOWN", "Roll", "apply_rolls", "plan_rolls"]
+__all__ = ["STEP_DOWN", "ZMP_MARGIN", "Roll", "Support", "apply_rolls", "plan_rolls"]

@@ -212,3 +212,70 @@ def test_the_band_fit_and_the_rocker_lead_are_checked_spec_fields():
     ok = spec_from_dict({**base, "reach": {**base["reach"], "surface_fit": "band", "rocker_lead": 0.05}})
     assert ok.reach is not None and ok.reach.surface_fit == "band" and ok.reach.rocker_lead == 0.05
     assert spec_from_dict(spec_to_dict(ok)) == ok
+
+
+# -- the ZMP and toe-offs timed by it (planner.zmp, planner.rolling.Support) ---------------------
+
+
+def test_the_zmp_of_a_point_mass_and_its_margin_in_a_support_polygon():
+    from planner.zmp import hull_margin, zmp
+
+    com = np.array([[0.1, 0.2, 1.0], [0.0, 0.0, 1.0]])
+    acc = np.array([[0.0, 0.0, 0.0], [0.981, -0.4905, 0.0]])
+    p = zmp(com, acc, np.zeros(2), G)
+    np.testing.assert_allclose(p, [[0.1, 0.2], [-0.1, 0.05]], atol=1e-12)
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.5]])
+    assert hull_margin(np.array([0.5, 0.2]), square) == pytest.approx(0.2)
+    assert hull_margin(np.array([1.3, 0.5]), square) == pytest.approx(-0.3)
+    edge = np.array([[0.0, -0.05], [0.0, 0.05]])  # a toe edge alone: a segment
+    assert hull_margin(np.array([0.02, 0.0]), edge) == pytest.approx(-0.02)
+
+
+def _support_margins(p: planner.Plan, side: Side, t0: float, t1: float) -> np.ndarray:
+    """The ZMP's margin in the feet at the plan's samples in [t0, t1] (planner.zmp)."""
+    from planner.zmp import hull_margin, zmp
+
+    tr = p.trajectory
+    assert tr is not None
+    half = 0.05
+    out = []
+    for i in np.flatnonzero((tr.t >= t0) & (tr.t <= t1)):
+        corners = []
+        for s in Side:
+            f = tr.feet[s]
+            if f.mode[i] == ContactMode.SWING:
+                continue
+            rot = matrices_from_quats(f.quat[i : i + 1])[0]
+            xs = {ContactMode.FLAT: (0.12, -0.12), ContactMode.TOE: (0.12,), ContactMode.HEEL: (-0.12,)}[
+                ContactMode(f.mode[i])
+            ]
+            corners += [f.position[i] + rot @ np.array([x, y, 0.0]) for x in xs for y in (half, -half)]
+        c = np.array(corners)
+        z = zmp(tr.com[i : i + 1], tr.com_acceleration[i : i + 1], np.array([c[:, 2].mean()]), p.spec.gravity)[0]
+        out.append(hull_margin(z, c[:, :2]))
+    return np.array(out)
+
+
+def test_with_rockers_the_start_foot_rolls_onto_its_toe_only_once_the_zmp_allows():
+    from planner.rolling import ZMP_MARGIN
+
+    overrides = {
+        "step_length": "0.6",
+        "apex_velocity": "0.63",
+        "com_height": "1.0",
+        "n_steps": "4",
+        "reach.rolling": "true",
+        "com_surface": '"reach"',
+        "reach.rockers": "true",
+        "start.foot_x": "-0.45",
+        "start.duration": "0.65",
+        "double_support_fraction": "0",
+    }
+    p = planner.plan(build_preset("flat", overrides=overrides))
+    tr = p.trajectory
+    assert tr is not None and p.start is not None
+    start_foot = p.start.foot
+    toe = np.flatnonzero((tr.feet[start_foot].mode == ContactMode.TOE) & (tr.t <= p.start.junction_time))
+    assert len(toe) > 0  # it does roll before lift-off
+    margins = _support_margins(p, start_foot, tr.t[toe[0]], p.start.junction_time - 1e-3)
+    assert margins.min() >= ZMP_MARGIN - 1e-3
