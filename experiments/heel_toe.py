@@ -1,0 +1,297 @@
+"""``python -m experiments.heel_toe``: issue 11's acceptance walks, today's gait and the heel-to-toe
+gait side by side, and the section they generate (``docs/heel_toe.md``, and a table in the README
+between its heel-to-toe markers).
+
+    python -m experiments.heel_toe --out runs/heel_toe [--doc docs/heel_toe.md] [--readme README.md]
+        [--seeds 5] [--only CASE,...] [--jobs N]
+
+Every case (:data:`CASES`) is walked with ``python -m experiments.walk`` twice per seed: as
+``today`` (the preset with the case's own overrides, the default controller) and as
+``heel_toe`` (plus the case's heel-to-toe overrides, :data:`HEEL_TOE`, and the lateral footholds
+replanned from the measured state, ``--lateral-replan 1``). A run *meets every target* as in the
+report (:func:`experiments.report.meets_targets`: no fall, every step, no QP failure, no slip
+event, CoM error rms <= 30 mm, landing error max <= 20 mm, friction margin p05 >= 0.15).
+Re-running reuses every run whose configuration hash is unchanged. Presets without a random
+terrain are one walk whatever the seed, so they run one seed.
+
+The heel-to-toe gait (:data:`HEEL_TOE`): the sole's rockers (``reach.rockers``), the reach surface
+fitted to the legs' band (``reach.surface_fit = "band"``), no multi-contact window
+(``double_support_fraction = 0``: with a foot rolling on an edge the quintic windows put the
+point-mass ZMP up to 20-70 mm outside the feet), and the start stance's rear foot three quarters
+of a step behind the first foothold with a 0.65 s start (the first launch from rest is gentler).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from controllers.wbc import WBCConfig
+from experiments.config import EpisodeConfig, WalkConfig
+from experiments.errors import ExperimentError
+from experiments.exits import exit_for
+from experiments.matrix import Job, cpu_count, reusable, run_jobs, walk_command
+from experiments.records import read_json
+from experiments.report import _resolve, meets_targets
+from experiments.rundir import FINISHED, read_status
+from models.errors import RobotError
+from planner import exitcodes
+from planner.atomic import write_text
+from planner.errors import PlannerError
+
+BEGIN = "<!-- heel_toe:begin -->"
+END = "<!-- heel_toe:end -->"
+LATERAL_REPLAN = 1.0  # the heel-to-toe runs' controller.lateral_replan (controllers.step_adjust)
+HEEL_TOE = (
+    ("reach.rolling", "true"),
+    ("com_surface", '"reach"'),
+    ("reach.rockers", "true"),
+    ("reach.surface_fit", '"band"'),
+    ("double_support_fraction", "0"),
+    ("start.duration", "0.65"),
+)
+GAITS = ("today", "heel_toe")
+
+
+@dataclass(frozen=True)
+class Case:
+    """An acceptance walk of issue 11 §5: a preset, its own overrides, the heel-to-toe extras."""
+
+    name: str
+    preset: str
+    overrides: tuple[tuple[str, str], ...]
+    heel_toe: tuple[tuple[str, str], ...]
+    target: str
+    random_terrain: bool = False
+
+
+CASES = (
+    Case(
+        "flat_0.6",
+        "flat",
+        (("step_length", "0.6"), ("apex_velocity", "0.7"), ("com_height", "1.0")),
+        (("start.foot_x", "-0.45"), ("start.duration", "0.6")),
+        "0.6 m steps at 0.8 m/s average: every target",
+    ),
+    Case(
+        "inclined",
+        "inclined",
+        (),
+        (("start.foot_x", "-0.45"), ("reach.margin", "0.03")),
+        "the paper's Fig. 7a-b parameters: every target on >= 4 of 5 seeds",
+        random_terrain=True,
+    ),
+    Case(
+        "inclined_rises",
+        "inclined",
+        (
+            ("step_length", "0.35"),
+            ("apex_velocity", "0.45"),
+            ("max_rise", "0.03"),
+            ("com_height", "0.95"),
+            ("step_width", "0.225"),
+            ("lift_fraction", "0"),
+        ),
+        (),
+        "3 cm rises at 0.35 m steps: every target",
+        random_terrain=True,
+    ),
+    Case("mocap_board", "mocap_board", (), (("reach.margin", "0.03"),), "Table I's board: every target"),
+    Case("flat_0.7", "flat", (("apex_velocity", "0.7"),), (), "0.3 m steps at 0.7 m/s apex: no fall"),
+)
+CASE_NAMES = {c.name: c for c in CASES}
+
+
+@dataclass(frozen=True)
+class Run:
+    """One walk: a case, a gait, a seed."""
+
+    case: Case
+    gait: str
+    seed: int
+
+    @property
+    def name(self) -> str:
+        """Stable directory name."""
+        return f"{self.case.name}-{self.gait}-s{self.seed}"
+
+    def overrides(self) -> dict[str, str]:
+        """The run's ``--set`` values, in order: the case's, then the heel-to-toe gait's."""
+        extra = (*HEEL_TOE, *self.case.heel_toe) if self.gait == "heel_toe" else ()
+        return dict((*self.case.overrides, *extra))
+
+    def config(self, root: Path) -> WalkConfig:
+        """The walk this run is."""
+        controller = WBCConfig(lateral_replan=LATERAL_REPLAN) if self.gait == "heel_toe" else WBCConfig()
+        episode = EpisodeConfig(
+            preset=self.case.preset, seed=self.seed, overrides=self.overrides(), controller=controller
+        )
+        return WalkConfig(out=root / self.name, episode=episode, video=False, progress=False, force=True)
+
+    def command(self, root: Path) -> tuple[str, ...]:
+        """The ``experiments.walk`` command line of this run (it resolves to :meth:`config`)."""
+        args = ["--preset", self.case.preset, "--seed", str(self.seed)]
+        args += [f"--set={k}={v}" for k, v in self.overrides().items()]
+        if self.gait == "heel_toe":
+            args += ["--lateral-replan", f"{LATERAL_REPLAN:g}"]
+        return walk_command([*args, "--out", str(root / self.name), "--no-progress", "--force"])
+
+
+def runs_of(cases: Sequence[Case], seeds: int) -> list[Run]:
+    """Every run of the section: per case, gait and seed (one seed without a random terrain)."""
+    return [Run(c, g, s) for c in cases for g in GAITS for s in range(seeds if c.random_terrain else 1)]
+
+
+def execute(runs: Sequence[Run], root: Path, jobs: int) -> str | None:
+    """Run what is not already there with the same configuration hash; returns what stopped the
+    runs early (a signal's name), if anything did.
+    """
+    todo = []
+    for r in runs:
+        config_hash = _resolve(r.config(root)).hash
+        if not reusable(root / r.name, config_hash):
+            todo.append(Job(r.name, root / r.name, r.command(root), config_hash, root / f"{r.name}.log"))
+    print(f"{len(runs) - len(todo)} of {len(runs)} runs reused; running {len(todo)} on {jobs} cores", flush=True)
+    outcome = run_jobs(
+        todo, jobs, lambda result, i, n: print(f"[{i}/{n}] {result.job.name}: {result.status}", flush=True)
+    )
+    return outcome.stopped_by
+
+
+def metrics(root: Path, r: Run) -> dict[str, Any] | None:
+    """A finished run's metrics, or ``None``."""
+    out = root / r.name
+    data = read_json(out / "metrics.json")
+    finished = (read_status(out) or {}).get("status") in FINISHED
+    return data if finished and isinstance(data, dict) else None
+
+
+def _median(values: Sequence[float | None], scale: float = 1.0) -> str:
+    v = sorted(x * scale for x in values if x is not None and math.isfinite(x))
+    if not v:
+        return "n/a"
+    mid = v[len(v) // 2] if len(v) % 2 else 0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2])
+    return f"{mid:.3g}" if len(v) == 1 else f"{mid:.3g} [{v[0]:.3g}, {v[-1]:.3g}]"
+
+
+def _failure(m: Mapping[str, Any]) -> str:
+    f = m.get("failure")
+    if isinstance(f, dict):
+        return str(f.get("message", f.get("kind", "failure")))[:110]
+    return ""
+
+
+def table(root: Path, cases: Sequence[Case], seeds: int) -> list[str]:
+    """The section's table: per case and gait, the runs meeting every target and their figures."""
+    lines = [
+        "| case | gait | runs meeting every target | steps | CoM error rms (mm) | landing error max (mm) "
+        "| slip events | friction margin p05 | failures |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in cases:
+        for g in GAITS:
+            rs = [r for r in runs_of([c], seeds) if r.gait == g]
+            ms = [m for r in rs if (m := metrics(root, r)) is not None]
+            if not ms:
+                lines.append(f"| {c.name} | {g} | not run | | | | | | |")
+                continue
+            ok = sum(meets_targets(m) for m in ms)
+            steps = ", ".join(f"{m.get('steps_completed')}/{m.get('steps_planned')}" for m in ms)
+            fails = "; ".join(sorted({f for m in ms if (f := _failure(m))})) or "none"
+            rms = _median([m.get("com_error_rms") for m in ms], 1e3)
+            landing = _median([m.get("landing_error_max") for m in ms], 1e3)
+            slips = _median([m.get("slip_events") for m in ms])
+            p05 = _median([m.get("friction_margin_p05") for m in ms])
+            row = f"| {c.name} | {g} | {ok} of {len(ms)} | {steps} | {rms} | {landing} | {slips} | {p05} | {fails} |"
+            lines.append(row)
+    return lines
+
+
+def _sets(pairs: Sequence[tuple[str, str]]) -> str:
+    return ", ".join(f"{k}={v}" for k, v in pairs) or "as the preset"
+
+
+def write_doc(doc: Path, root: Path, cases: Sequence[Case], seeds: int, command: str) -> list[str]:
+    """Write the section's document; returns its table."""
+    rows = table(root, cases, seeds)
+    text = [
+        "# Heel-to-toe walking: issue 11's acceptance walks",
+        "",
+        f"Generated by `{command}`; do not edit by hand. Runs in `{root}` (one `python -m experiments.walk` each).",
+        "",
+        "What each case must show:",
+        "",
+        *[f"- **{c.name}** (`{c.preset}`, {_sets(c.overrides)}): {c.target}" for c in cases],
+        "",
+        "`today`: the preset as the planner builds it today, the default controller. `heel_toe`: plus "
+        + ", ".join(f"`{k}={v}`" for k, v in HEEL_TOE)
+        + f" and the case's own extras, and `--lateral-replan {LATERAL_REPLAN:g}`.",
+        "",
+        *rows,
+        "",
+    ]
+    write_text(doc, "\n".join(text))
+    return rows
+
+
+def update_readme(readme: Path, rows: Sequence[str], doc: Path, command: str) -> None:
+    """Replace the README's heel-to-toe block with the table."""
+    text = readme.read_text(encoding="utf-8")
+    if BEGIN not in text or END not in text:
+        raise ExperimentError(f"--readme {readme}: no {BEGIN} ... {END} block to replace")
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    block = [BEGIN, f"Generated by `{command}`; do not edit by hand; the section is [{doc}]({doc}).", "", *rows, END]
+    write_text(readme, head + "\n".join(block) + tail)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (module docstring)."""
+    p = argparse.ArgumentParser(prog="python -m experiments.heel_toe", description=__doc__.split("\n")[0])
+    p.add_argument("--out", required=True, type=Path, help="runs directory (re-running resumes it)")
+    p.add_argument("--doc", type=Path, help="write the section here (e.g. docs/heel_toe.md)")
+    p.add_argument("--readme", type=Path, help="replace the README's heel-to-toe block")
+    p.add_argument("--seeds", type=int, default=5, help="seeds per case with a random terrain (default 5)")
+    p.add_argument("--only", default="", help="comma-separated case names (default: all)")
+    p.add_argument("--jobs", type=int, default=cpu_count(), help="walks at once (default: one per core)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point; exit codes as every command's (:mod:`planner.exitcodes`)."""
+    args = build_parser().parse_args(argv)
+    try:
+        if not 1 <= args.seeds <= 100:  # noqa: PLR2004
+            raise ExperimentError(f"--seeds: expected 1 .. 100, got {args.seeds}")
+        if args.jobs < 1:
+            raise ExperimentError(f"--jobs: expected >= 1, got {args.jobs}")
+        names = [n for n in args.only.split(",") if n]
+        unknown = [n for n in names if n not in CASE_NAMES]
+        if unknown:
+            raise ExperimentError(f"--only: unknown case(s) {unknown}; hint: one of {sorted(CASE_NAMES)}")
+        cases = [CASE_NAMES[n] for n in names] if names else list(CASES)
+        stopped = execute(runs_of(cases, args.seeds), args.out, args.jobs)
+        if stopped is not None:
+            print(f"interrupted ({stopped}); nothing written (the same command continues)", file=sys.stderr)
+            return exitcodes.INTERRUPTED
+        command = "python -m experiments.heel_toe " + " ".join(sys.argv[1:] if argv is None else argv)
+        if args.doc is not None:
+            rows = write_doc(args.doc, args.out, cases, args.seeds, command)
+            if args.readme is not None:
+                update_readme(args.readme, rows, args.doc, command)
+        else:
+            print("\n".join(table(args.out, cases, args.seeds)))
+    except (PlannerError, RobotError, ExperimentError, OSError) as exc:
+        code, message = exit_for(exc) or (exitcodes.INTERNAL, str(exc))
+        print(message, file=sys.stderr)
+        return code
+    return exitcodes.OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())
