@@ -102,7 +102,13 @@ CASES = (
         random_terrain=True,
     ),
     Case("mocap_board", "mocap_board", (), (("reach.margin", "0.03"),), "Table I's board: every target"),
-    Case("flat_0.7", "flat", (("apex_velocity", "0.7"),), (), "0.3 m steps at 0.7 m/s apex: no fall"),
+    Case(
+        "flat_0.7",
+        "flat",
+        (("apex_velocity", "0.7"),),
+        (("start.duration", "0.4"),),  # the 0.15 m to the first apex allow < 0.43 s at 0.7 m/s
+        "0.3 m steps at 0.7 m/s apex: no fall",
+    ),
 )
 CASE_NAMES = {c.name: c for c in CASES}
 
@@ -180,10 +186,13 @@ def _median(values: Sequence[float | None], scale: float = 1.0) -> str:
 
 
 def _failure(m: Mapping[str, Any]) -> str:
+    """A short name of a run's failure: its kind, the step, what failed and the joints at a limit."""
     f = m.get("failure")
-    if isinstance(f, dict):
-        return str(f.get("message", f.get("kind", "failure")))[:110]
-    return ""
+    if not isinstance(f, dict):
+        return ""
+    where = f" at step {f['step']}" if f.get("step") is not None else ""
+    what = f" ({f['quantity']}{', ' + ', '.join(f['joints']) if f.get('joints') else ''})" if f.get("quantity") else ""
+    return f"{f.get('kind', 'failure')}{where}{what}"
 
 
 def table(root: Path, cases: Sequence[Case], seeds: int) -> list[str]:
@@ -202,7 +211,9 @@ def table(root: Path, cases: Sequence[Case], seeds: int) -> list[str]:
                 continue
             ok = sum(meets_targets(m) for m in ms)
             steps = ", ".join(f"{m.get('steps_completed')}/{m.get('steps_planned')}" for m in ms)
-            fails = "; ".join(sorted({f for m in ms if (f := _failure(m))})) or "none"
+            fails = (
+                "; ".join(f"{n}x {f}" if n > 1 else f for f, n in _counts(_failure(m) for m in ms).items()) or "none"
+            )
             rms = _median([m.get("com_error_rms") for m in ms], 1e3)
             landing = _median([m.get("landing_error_max") for m in ms], 1e3)
             slips = _median([m.get("slip_events") for m in ms])
@@ -210,6 +221,14 @@ def table(root: Path, cases: Sequence[Case], seeds: int) -> list[str]:
             row = f"| {c.name} | {g} | {ok} of {len(ms)} | {steps} | {rms} | {landing} | {slips} | {p05} | {fails} |"
             lines.append(row)
     return lines
+
+
+def _counts(items: Any) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for x in items:
+        if x:
+            out[x] = out.get(x, 0) + 1
+    return out
 
 
 def _sets(pairs: Sequence[tuple[str, str]]) -> str:
