@@ -17,8 +17,9 @@ terrain are one walk whatever the seed, so they run one seed.
 The heel-to-toe gait (:data:`HEEL_TOE`): the sole's rockers (``reach.rockers``), the reach surface
 fitted to the legs' band (``reach.surface_fit = "band"``), no multi-contact window
 (``double_support_fraction = 0``: with a foot rolling on an edge the quintic windows put the
-point-mass ZMP up to 20-70 mm outside the feet), and the start stance's rear foot three quarters
-of a step behind the first foothold with a 0.65 s start (the first launch from rest is gentler).
+point-mass ZMP up to 20-70 mm outside the feet) and a 0.65 s start (the first launch from rest is
+gentler), with each case's own extras (:attr:`Case.heel_toe`: the 0.6 m cases' start stance rear
+foot three quarters of a step back, a shorter start where the first apex is near).
 """
 
 from __future__ import annotations
@@ -290,6 +291,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         if args.jobs < 1:
             raise ExperimentError(f"--jobs: expected >= 1, got {args.jobs}")
         names = [n for n in args.only.split(",") if n]
+        if args.readme is not None and args.doc is None:
+            raise ExperimentError("--readme needs --doc (the README links the section's document)")
+        if args.readme is not None and names:
+            raise ExperimentError("--readme with --only would publish a partial table; hint: drop --only")
         unknown = [n for n in names if n not in CASE_NAMES]
         if unknown:
             raise ExperimentError(f"--only: unknown case(s) {unknown}; hint: one of {sorted(CASE_NAMES)}")

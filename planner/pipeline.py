@@ -143,11 +143,11 @@ class _Planner:
 
         Rockers come in pairs across every transition, step k's toe with step k+1's heel, so that
         the two halves of the phase curves around it stay alike (a toe rocker alone slows the
-        forward half, and Eq. 18's apex offsets then grow by about 40 % a step); so with rockers
-        every landing is on the heel, step downs included (a 15 deg toe strike would lower the
-        highest hip that reaches a 0.2 m step down 0.6 m ahead by less than 1 cm). No heel rocker
-        on the first step (its foot stands from the start), no toe rocker on the last (its foot
-        does not lift).
+        forward half, and Eq. 18's apex offsets then grow by about 40 % a step), step downs
+        included: a foot that lands on its toe there (:data:`planner.rolling.STEP_DOWN`) is flat
+        by the end of the double support and pushes on its heel edge as a flat sole until the CoM
+        passes it. No heel rocker on the first step (its foot stands from the start), no toe
+        rocker on the last (its foot does not lift).
         """
         r = self.spec.reach
         if r is None or not r.rockers:
@@ -157,7 +157,8 @@ class _Planner:
 
         def at(edge: float) -> Rocker:
             x_e = self.xs[k] + edge * float(axis[0])
-            lead = math.copysign(r.rocker_lead, edge)  # the pivot moves this far inside the edge
+            # the pivot moves rocker_lead inside the edge along the sole (its x on a pitched sole)
+            lead = math.copysign(r.rocker_lead, edge) * float(axis[0])
             return Rocker(x_e - lead, x_e, z + edge * float(axis[2]))
 
         heel = at(-r.heel) if k > 0 else None
@@ -262,10 +263,12 @@ class _Planner:
         return tuple(out)
 
     def _rocker_at(self, k: int, which: str) -> tuple[float, tuple[float, float, float]] | None:
-        """(time, edge midpoint) of step k's heel rocker (when the CoM passes the heel edge and the
-        pivot moves to the sole centre) or toe rocker (when the CoM passes the toe edge and the
-        heel lifts); ``None`` where the single-contact curve between its transitions (or the
-        start and stop junctions) does not cross the edge.
+        """(time, edge midpoint) of step k's heel rocker (when the CoM passes the heel rocker's x,
+        ``rocker_lead`` ahead of the heel edge, and the pivot moves to the sole centre) or toe
+        rocker (when the CoM passes the toe rocker's x, ``rocker_lead`` behind the toe edge, and
+        the heel lifts); ``None`` where the single-contact curve between its transitions does not
+        cross it. With multi-contact windows a crossing may fall inside a window, where the CoM
+        follows the quintic: the rolls then start (or end) with the window.
         """
         st = self.steps[k]
         rocker = getattr(st.motion, which, None)
@@ -635,7 +638,11 @@ def _plan_within_band(spec: GaitSpec, memory_limit: float) -> Plan:
         if score[0] == 0 or passes >= reach_band.MAX_PASSES:
             break
         x, lo, hi = reach_band.bands(result.trajectory, planner.rolls, r)
-        v = reach_band.fit_heights(fit.x, fit.floor, fit.ceiling, x, lo, hi, fit.blend)
+        try:
+            v = reach_band.fit_heights(fit.x, fit.floor, fit.ceiling, x, lo, hi, fit.blend)
+        except reach_band.FitError:
+            break  # keep the best pass so far
+
         moved = float(np.max(np.abs(v - fit.v)))
         fit.v = v
         if moved < reach_band.CONVERGED:

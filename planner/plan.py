@@ -51,9 +51,11 @@ class PlannedStep:
         apex_velocity: (xdot, ydot) there, m/s; ydot ~ 0 when the foothold was searched.
         lateral_search: search report, or ``None`` when y was given.
         heel_rocker: (time s, (x, y, z) m) of the heel rocker (``reach.rockers``,
-            :class:`planner.motion.Rocker`): when the CoM passes the heel edge, the pivot moving
-            from that edge's midpoint to the sole centre; ``None`` without one.
-        toe_rocker: the same for the toe edge: when the CoM passes it, the heel lifting.
+            :class:`planner.motion.Rocker`): when the CoM passes the rocker's x
+            (``rocker_lead`` ahead of the heel edge), the pivot moving from the heel edge's
+            midpoint (the point given) to the sole centre; ``None`` without one.
+        toe_rocker: the same for the toe edge: when the CoM passes ``rocker_lead`` behind it, the
+            heel lifting.
     """
 
     index: int

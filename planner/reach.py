@@ -147,7 +147,7 @@ def step_reach(
     r: ReachSpec,
     legs: dict[Side, tuple[FloatArray, FloatArray, FloatArray]],
 ) -> tuple[StepReach, ...]:
-    """The per-step report of :class:`~planner.plan.StepReach`; ``rolls`` are (kind, t_peak,
+    """The per-step report of :class:`~planner.plan.StepReach`; ``rolls`` are (kind, t_top,
     pitch) of the plan's rolls (:mod:`planner.rolling`), ``legs`` :func:`sample_legs` of ``tr``.
     """
     lands = [next(f.land_time for f in footholds if f.step == k) for k in range(n_steps)]

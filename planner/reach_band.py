@@ -11,7 +11,9 @@ evenly between each pair (:class:`BandSurface`); only the heights are chosen her
    some pitch the foot's roll may take there (0 where it is flat; up to the cap times the roll's
    own profile where it rolls, :mod:`planner.rolling`: the roll's peak may still grow); a
    swinging foot bounds the height from above only (its leg must reach the planned sole, its
-   ankle is free). The band is the intersection over both feet: [lo_i, hi_i].
+   ankle is free). The band is the intersection over both feet: [lo_i, hi_i]. Over a foot's
+   pitches it is taken as [least lo, greatest hi] (an approximation: a height between two
+   pitches' intervals would need a pitch between them, which the 7 tried may not show).
 2. **The fit.** A linear programme (SciPy's HiGHS) over the vertex heights v (the surface, its
    corner blends included, is linear in them: :func:`surface_basis`; w_j is vertex j's share of
    the surface's length):
@@ -42,6 +44,7 @@ from numpy.typing import NDArray
 from scipy.optimize import linprog
 from scipy.sparse import coo_matrix, csr_matrix, hstack, identity, vstack
 
+from planner.errors import PlanError
 from planner.plan import ContactMode, FootTrajectory, Trajectory
 from planner.reach import ankles, hips, leg, reach_length, rolled, sample_legs
 from planner.reach_surface import ReachSurface
@@ -66,6 +69,10 @@ _ROUND_OFF = 1e-15  # basis entries below this are the blend's round-off, droppe
 SUBDIVISIONS = 2  # segments per step between base vertices (more follow the band closer but
 # bend the surface within a step, and the halves' unequal timing then grows Eq. 18's apex offsets
 # until the step width leaves its range: 3 on inclined seed 0)
+
+
+class FitError(PlanError):
+    """The band fit's linear programme did not solve (the planner keeps its best pass)."""
 
 
 def bands(tr: Trajectory, rolls: list[Roll], r: ReachSpec, stride: int = STRIDE) -> tuple[FloatArray, ...]:
@@ -264,7 +271,7 @@ def fit_heights(
     bounds = [(float(a), float(b)) for a, b in zip(floor, ceiling, strict=True)] + [(0.0, None)] * (n_lo + n_hi + n_k)
     res = linprog(c, A_ub=a_ub, b_ub=b_ub, bounds=bounds, method="highs")
     if res.status != 0 or res.x is None:
-        raise RuntimeError(f"the band fit's linear programme failed: {res.message}")
+        raise FitError(f"the band fit's linear programme failed: {res.message}")
     return np.asarray(res.x[:n], dtype=float)
 
 
@@ -321,4 +328,4 @@ def shortfall(tr: Trajectory, r: ReachSpec) -> float:
     return total
 
 
-__all__ = ["CONVERGED", "MAX_PASSES", "BandSurface", "bands", "fit_heights", "shortfall", "surface_basis"]
+__all__ = ["CONVERGED", "MAX_PASSES", "BandSurface", "FitError", "bands", "fit_heights", "shortfall", "surface_basis"]

@@ -111,37 +111,6 @@ class ReachSurface:
         """The surface of the current vertices; the blend is narrowed to the shortest segment."""
         return CoMSurface.build(self.vertices(), self.blend_width())
 
-    def bounds(self) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """(x, floor, ceiling) of every vertex of :meth:`vertices`: the least height above the
-        footholds, and the first pass's height (the band fit, :mod:`planner.reach_band`, moves
-        the vertices between the two).
-        """
-        xs, lo, top = [], [], []
-        for i, (x, ref) in enumerate(zip(self.xs, self.ref, strict=True)):
-            xs.append(x)
-            lo.append(ref + self.least)
-            top.append(self.top[i])
-            if i < len(self.xs) - 1 and self.has_mid(i):
-                xs.append(0.5 * (x + self.xs[i + 1]))
-                lo.append(0.5 * (ref + self.ref[i + 1]) + self.least)
-                top.append(0.5 * (self.top[i] + self.top[i + 1]))
-        return np.array(xs), np.array(lo), np.maximum(np.array(top), np.array(lo))
-
-    def set_heights(self, v: FloatArray) -> None:
-        """Take every vertex height of :meth:`vertices` from ``v`` (the band fit's)."""
-        j = 0
-        for i in range(len(self.xs)):
-            self.z[i] = float(v[j])
-            j += 1
-            if i < len(self.xs) - 1 and self.has_mid(i):
-                j += 1
-        j = 0
-        for i in range(len(self.xs)):
-            j += 1
-            if i < len(self.xs) - 1 and self.has_mid(i):
-                self.drop[i] = 0.5 * (self.z[i] + self.z[i + 1]) - float(v[j])
-                j += 1
-
     def lower(self, x: FloatArray, dz: FloatArray) -> bool:
         """Lower the vertices for drops ``dz`` needed at CoM x (module docstring); False when the
         least height stopped every change.

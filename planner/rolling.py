@@ -11,7 +11,8 @@ a rolling foot's forces on its edge (:mod:`planner.feasibility`). With ``reach.r
 single-support pivot follows the sole's heel and toe edges (:class:`planner.motion.Rocker`), and
 the rolls with it: a heel strike lasts until the CoM passes the heel edge, a toe-off starts when
 the CoM passes the toe edge (the heel lifts), each pitched by at least ``rocker_min``, so the
-stance foot is on the edge its pivot is on.
+stance foot is on the edge its pivot is on (after a toe strike on a step down the foot is flat
+by the end of the double support and pushes on its heel edge as a flat sole).
 
 * **Toe-off.** The foot that lifts at the end of a double support (and the start stance's rear
   foot) rolls about its toe from the window's start with the minimum-jerk profile
@@ -72,8 +73,8 @@ class Roll:
         edge: the edge's x ahead of the sole centre, m (toe > 0, heel < 0).
         pitch: the peak pitch P, rad (> 0 toes down, < 0 toes up).
         t_start, t_peak, t_end: the profile rises on [t_start, t_peak] and falls on
-            [t_hold, t_end], s; t_peak is in the early swing (toe-off, swing) or the touchdown
-            (strike).
+            [t_top, t_end] (t_top: t_hold, or t_peak without one), s; t_peak is in the early
+            swing (toe-off, swing) or the touchdown (strike).
         foothold: the foothold the foot rolls on (lifts from or lands on).
         t_hold: the pitch stays at its peak on [t_peak, t_hold] (a toe rocker's toe-off, whose
             pitch may rise before lift-off); ``None``: t_peak, no plateau.
@@ -204,7 +205,8 @@ class Support:
     Attributes:
         acceleration: the CoM acceleration samples (N, 3), m/s^2.
         gravity: g, m/s^2.
-        half_width: half the sole's width, m.
+        half_width: half the sole's width, m (the planner takes the spec's ``swing.sole_width``
+            less the presets' clearance margin, :data:`planner.body.SOLE_MARGIN`).
     """
 
     acceleration: FloatArray

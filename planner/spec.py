@@ -374,6 +374,7 @@ _REACH_KEYS = (
     "rocker_lead",
 )
 SURFACE_FITS = ("lower", "band")
+_REACH_NEW = ("rockers", "rocker_min", "rocker_lead", "surface_fit")  # written only off their defaults
 
 
 @dataclass(frozen=True)
@@ -658,6 +659,10 @@ def spec_from_dict(raw: Mapping[str, Any], source: str = "") -> GaitSpec:
         )
     if com_surface == "reach" and surface:
         r.problem("com_surface", com_surface, '"fixed" with explicit [[surface]] vertices', "drop one of the two")
+    if reach is not None and reach.surface_fit == "band" and com_surface != "reach":
+        r.problem(
+            "reach.surface_fit", "band", f'"lower" with com_surface = "{com_surface}"', 'set com_surface = "reach"'
+        )
     if reach is not None and reach.rockers and method != "exact":
         r.problem("reach.rockers", True, 'false with integrator.method = "paper"', 'use integrator.method = "exact"')
     steps = _read_steps(r, raw, explicit_terrain=bool(terrain))
@@ -769,7 +774,7 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
             f"less than reach.toe and reach.heel (min {min(out.toe, out.heel):g} m)",
             "the pivot moves inside the sole",
         )
-    if out.rocker_min > min(out.toe_off_max, out.strike_max):
+    if out.rockers and out.rocker_min > min(out.toe_off_max, out.strike_max):
         r.problem(
             "reach.rocker_min_deg",
             math.degrees(out.rocker_min),
@@ -1051,21 +1056,16 @@ def spec_to_dict(spec: GaitSpec) -> dict[str, Any]:
         if rs.nominal_height is not None:
             reach["nominal_height"] = rs.nominal_height
         reach["least_height"] = rs.least_height
-        reach.update({f"{k}_deg": degrees_exact(getattr(rs, k)) for k in _REACH_ANGLES})
-        reach.update(
-            {
-                k: getattr(rs, k)
-                for k in (
-                    "toe_off_peak",
-                    "toe_off_swing",
-                    "strike_swing",
-                    "rolling",
-                    "rockers",
-                    "surface_fit",
-                    "rocker_lead",
+        reach.update({f"{k}_deg": degrees_exact(getattr(rs, k)) for k in _REACH_ANGLES if k not in _REACH_NEW})
+        reach.update({k: getattr(rs, k) for k in ("toe_off_peak", "toe_off_swing", "strike_swing", "rolling")})
+        # the rockers' and the band fit's fields only where they differ from the defaults, so that
+        # a spec without them writes (and hashes) as it did before they existed
+        d = ReachSpec()
+        for k in _REACH_NEW:
+            if getattr(rs, k) != getattr(d, k):
+                reach[f"{k}_deg" if k in _REACH_ANGLES else k] = (
+                    degrees_exact(getattr(rs, k)) if k in _REACH_ANGLES else getattr(rs, k)
                 )
-            }
-        )
         out["reach"] = reach
     out["steps"] = [
         _drop_none(

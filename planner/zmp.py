@@ -7,7 +7,9 @@ about the ZMP p (Eqs. 1-6 with the CoP taken at z_0) gives
     p_xy = c_xy - (c_z - z_0) a_xy / (g + a_z).
 
 A plan is consistent at a sample when p lies inside the convex hull of the contact points then
-(a flat sole's four corners, a rolling sole's two edge corners).
+(a flat sole's four corners, a rolling sole's two edge corners). On footholds at different
+heights z_0 is taken as their corners' mean (an approximation: the exact ZMP of a non-planar
+support is not a point).
 """
 
 from __future__ import annotations

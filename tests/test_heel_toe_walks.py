@@ -67,3 +67,11 @@ def test_the_heel_to_toe_command_refuses_bad_input_and_reads_only_finished_runs(
     readme.write_text("no markers\n")
     with pytest.raises(ExperimentError, match="heel_toe:begin"):
         heel_toe.update_readme(readme, rows, tmp_path / "doc.md", "cmd")
+
+
+def test_a_partial_or_undocumented_readme_update_is_refused(tmp_path: Path, capsys) -> None:
+    assert heel_toe.main(["--out", str(tmp_path), "--readme", str(tmp_path / "R.md")]) == 2
+    assert "--readme needs --doc" in capsys.readouterr().err
+    args = ["--out", str(tmp_path), "--doc", str(tmp_path / "d.md"), "--readme", str(tmp_path / "R.md")]
+    assert heel_toe.main([*args, "--only", "flat_0.7"]) == 2
+    assert "partial table" in capsys.readouterr().err

@@ -279,3 +279,14 @@ def test_with_rockers_the_start_foot_rolls_onto_its_toe_only_once_the_zmp_allows
     assert len(toe) > 0  # it does roll before lift-off
     margins = _support_margins(p, start_foot, tr.t[toe[0]], p.start.junction_time - 1e-3)
     assert margins.min() >= ZMP_MARGIN - 1e-3
+
+
+def test_without_rockers_a_small_strike_cap_is_still_valid_and_the_new_fields_are_not_written():
+    base = spec_to_dict(build_preset("flat", overrides=_LONG))
+    assert not {"rockers", "rocker_min_deg", "rocker_lead", "surface_fit"} & set(base["reach"])  # hashes as before
+    small = spec_from_dict({**base, "reach": {**base["reach"], "strike_max_deg": 8.0}})
+    assert small.reach is not None and not small.reach.rockers
+    with pytest.raises(SpecError, match=r"reach\.rocker_min_deg"):
+        spec_from_dict({**base, "reach": {**base["reach"], "strike_max_deg": 8.0, "rockers": True}})
+    with pytest.raises(SpecError, match=r"reach\.surface_fit"):
+        spec_from_dict({**base, "com_surface": "fixed", "reach": {**base["reach"], "surface_fit": "band"}})
