@@ -37,9 +37,8 @@ from experiments.config import EpisodeConfig, WalkConfig
 from experiments.errors import ExperimentError
 from experiments.exits import exit_for
 from experiments.matrix import Job, cpu_count, reusable, run_jobs, walk_command
-from experiments.records import read_json
-from experiments.report import _resolve, meets_targets
-from experiments.rundir import FINISHED, read_status
+from experiments.report import CASE_NAMES as REPORT_CASES
+from experiments.report import _resolve, finished_metrics, meets_targets
 from models.errors import RobotError
 from planner import exitcodes
 from planner.atomic import write_text
@@ -90,14 +89,7 @@ CASES = (
     Case(
         "inclined_rises",
         "inclined",
-        (
-            ("step_length", "0.35"),
-            ("apex_velocity", "0.45"),
-            ("max_rise", "0.03"),
-            ("com_height", "0.95"),
-            ("step_width", "0.225"),
-            ("lift_fraction", "0"),
-        ),
+        REPORT_CASES["inclined_rises"].overrides,  # the report's case, as it walks today
         (),
         "3 cm rises at 0.35 m steps: every target",
         random_terrain=True,
@@ -170,14 +162,6 @@ def execute(runs: Sequence[Run], root: Path, jobs: int) -> str | None:
     return outcome.stopped_by
 
 
-def metrics(root: Path, r: Run) -> dict[str, Any] | None:
-    """A finished run's metrics, or ``None``."""
-    out = root / r.name
-    data = read_json(out / "metrics.json")
-    finished = (read_status(out) or {}).get("status") in FINISHED
-    return data if finished and isinstance(data, dict) else None
-
-
 def _median(values: Sequence[float | None], scale: float = 1.0) -> str:
     v = sorted(x * scale for x in values if x is not None and math.isfinite(x))
     if not v:
@@ -206,7 +190,7 @@ def table(root: Path, cases: Sequence[Case], seeds: int) -> list[str]:
     for c in cases:
         for g in GAITS:
             rs = [r for r in runs_of([c], seeds) if r.gait == g]
-            ms = [m for r in rs if (m := metrics(root, r)) is not None]
+            ms = [m for r in rs if (m := finished_metrics(root / r.name)) is not None]
             if not ms:
                 lines.append(f"| {c.name} | {g} | not run | | | | | | |")
                 continue

@@ -245,6 +245,13 @@ def execute(runs: Sequence[Run], root: Path, jobs: int, options: Options) -> Mat
 # reading the runs
 
 
+def finished_metrics(out: Path) -> dict[str, Any] | None:
+    """The metrics of the run in ``out`` if it finished (done or failed), else ``None``."""
+    data = read_json(out / "metrics.json")
+    finished = (read_status(out) or {}).get("status") in FINISHED
+    return data if finished and isinstance(data, dict) else None
+
+
 class Reader:
     """The finished runs of a report (interrupted or incomplete ones are not read), each file read
     once.
@@ -260,9 +267,7 @@ class Reader:
         """A finished run's metrics, or ``None``."""
         out = self.root / r.name
         if out not in self._metrics:
-            data = read_json(out / "metrics.json")
-            finished = (read_status(out) or {}).get("status") in FINISHED
-            self._metrics[out] = data if finished and isinstance(data, dict) else None
+            self._metrics[out] = finished_metrics(out)
         return self._metrics[out]
 
     def plan(self, r: Run) -> dict[str, Any] | None:

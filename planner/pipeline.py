@@ -591,19 +591,26 @@ def _frozen_bool(a: NDArray[np.bool_]) -> NDArray[np.bool_]:
     return out
 
 
+def _run(spec: GaitSpec, memory_limit: float, surface: CoMSurface | None = None) -> tuple[_Planner, Plan]:
+    """One planning run on ``surface`` (default: the spec's); a :class:`PlanError` leaves with the
+    plan of the steps that succeeded as its ``partial``.
+    """
+    planner = _Planner(spec, memory_limit, surface)
+    try:
+        return planner, planner.run()
+    except PlanError as exc:
+        if planner.steps and exc.partial is None:
+            exc.partial = planner.partial(exc)
+        raise
+
+
 def _plan_within_reach(spec: GaitSpec, memory_limit: float) -> Plan:
     """Plan on the ``"reach"`` surface (:mod:`planner.reach_surface`): plan, lower where short, repeat."""
     assert spec.reach is not None
     fit = ReachSurface.initial(spec, terrain_from_spec(spec))
     passes = 0
     while True:
-        planner = _Planner(spec, memory_limit, fit.surface())
-        try:
-            result = planner.run()
-        except PlanError as exc:
-            if planner.steps and exc.partial is None:
-                exc.partial = planner.partial(exc)
-            raise
+        planner, result = _run(spec, memory_limit, fit.surface())
         passes += 1
         assert result.trajectory is not None
         x, dz = shortfalls(result.trajectory.com[:, 0], planner.legs, spec.reach)
@@ -621,28 +628,24 @@ def _plan_within_band(spec: GaitSpec, memory_limit: float) -> Plan:
     best: tuple[tuple[int, float], Plan] | None = None
     passes = 0
     while True:
-        planner = _Planner(spec, memory_limit, fit.surface())
         try:
-            result = planner.run()
-        except PlanError as exc:
+            planner, result = _run(spec, memory_limit, fit.surface())
+        except PlanError:
             if best is not None:  # a later pass failed: keep the best earlier one
                 break
-            if planner.steps and exc.partial is None:
-                exc.partial = planner.partial(exc)
             raise
         passes += 1
-        assert result.trajectory is not None
-        score = (sum(not x.ok for x in result.reach), reach_band.shortfall(result.trajectory, r))
+        score = (sum(not x.ok for x in result.reach), reach_band.shortfall(planner.legs, r))
         if best is None or score < best[0]:
             best = (score, result)
         if score[0] == 0 or passes >= reach_band.MAX_PASSES:
             break
+        assert result.trajectory is not None
         x, lo, hi = reach_band.bands(result.trajectory, planner.rolls, r)
         try:
             v = reach_band.fit_heights(fit.x, fit.floor, fit.ceiling, x, lo, hi, fit.blend)
         except reach_band.FitError:
             break  # keep the best pass so far
-
         moved = float(np.max(np.abs(v - fit.v)))
         fit.v = v
         if moved < reach_band.CONVERGED:
@@ -664,16 +667,9 @@ def plan(spec: GaitSpec, *, memory_limit: float = MEMORY_LIMIT) -> Plan:
             holds the plan of the steps that succeeded, marked ``complete=False``.
         SurfaceError: the CoM surface cannot carry the pendulum.
     """
-    planner: _Planner | None = None
-    try:
-        if spec.com_surface == "reach":
-            assert spec.reach is not None
-            if spec.reach.surface_fit == "band":
-                return _plan_within_band(spec, memory_limit)
-            return _plan_within_reach(spec, memory_limit)
-        planner = _Planner(spec, memory_limit)
-        return planner.run()
-    except PlanError as exc:
-        if planner is not None and planner.steps and exc.partial is None:
-            exc.partial = planner.partial(exc)
-        raise
+    if spec.com_surface == "reach":
+        assert spec.reach is not None
+        if spec.reach.surface_fit == "band":
+            return _plan_within_band(spec, memory_limit)
+        return _plan_within_reach(spec, memory_limit)
+    return _run(spec, memory_limit)[1]

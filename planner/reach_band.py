@@ -46,7 +46,7 @@ from scipy.sparse import coo_matrix, csr_matrix, hstack, identity, vstack
 
 from planner.errors import PlanError
 from planner.plan import ContactMode, FootTrajectory, Trajectory
-from planner.reach import ankles, hips, leg, reach_length, rolled, sample_legs
+from planner.reach import ankles, hips, leg, reach_length, rolled
 from planner.reach_surface import ReachSurface
 from planner.rolling import Roll, rise_candidates
 from planner.rotations import matrices_from_quats
@@ -315,12 +315,13 @@ class BandSurface:
         return CoMSurface.build(list(zip(self.x.tolist(), self.v.tolist(), strict=True)), self.blend)
 
 
-def shortfall(tr: Trajectory, r: ReachSpec) -> float:
+def shortfall(legs: dict[Side, tuple[FloatArray, FloatArray, FloatArray]], r: ReachSpec) -> float:
     """How far a plan is outside the legs' reach and the ankles' limits, summed over its samples
-    (m of slack and rad of ankle, both counted as numbers): the band fit's tie-break.
+    (m of slack and rad of ankle, both counted as numbers): the band fit's tie-break. ``legs`` is
+    :func:`planner.reach.sample_legs` of the plan, as the planner keeps it.
     """
     total = 0.0
-    for slack, dorsi, _ in sample_legs(tr, r).values():
+    for slack, dorsi, _ in legs.values():
         total += float(np.sum(np.maximum(r.margin - np.nan_to_num(slack, nan=math.inf), 0.0)))
         d = np.nan_to_num(dorsi, nan=0.0)
         total += float(np.sum(np.maximum(d - (r.dorsiflexion - r.ankle_margin), 0.0)))
