@@ -170,6 +170,15 @@ def body_of(robot: RobotDescription) -> Body:
         com_ahead_of_hip=round(float(robot.stand_com_offset[0]), BODY_ROUNDING),
         dorsiflexion=round(-float(ankle[0]), BODY_ROUNDING),
         plantarflexion=round(float(ankle[1]), BODY_ROUNDING),
+        thigh_mass=round(float(leg.masses[0]) / robot.total_mass, BODY_ROUNDING),
+        shank_mass=round(float(leg.masses[1]) / robot.total_mass, BODY_ROUNDING),
+        foot_mass=round(float(leg.masses[2]) / robot.total_mass, BODY_ROUNDING),
+        thigh_com=round(leg.thigh_com, BODY_ROUNDING),
+        shank_com=round(leg.shank_com, BODY_ROUNDING),
+        foot_com_x=round(float(leg.foot_com[0]), BODY_ROUNDING),
+        foot_com_z=round(float(leg.foot_com[1]), BODY_ROUNDING),
+        upper_com_above_hip=round(float(robot.upper_com_offset[2]), BODY_ROUNDING),
+        upper_com_ahead_of_hip=round(float(robot.upper_com_offset[0]), BODY_ROUNDING),
     )
 
 

@@ -15,7 +15,8 @@ Re-running reuses every run whose configuration hash is unchanged. Presets witho
 terrain are one walk whatever the seed, so they run one seed.
 
 The heel-to-toe gait (:data:`HEEL_TOE`): the sole's rockers (``reach.rockers``), the reach surface
-fitted to the legs' band (``reach.surface_fit = "band"``), no multi-contact window
+fitted to the legs' band (``reach.surface_fit = "band"``), the hips placed by the segments' masses
+(``reach.hip_model = "segments"``: the legs' mass moves with the feet), no multi-contact window
 (``double_support_fraction = 0``: with a foot rolling on an edge the quintic windows put the
 point-mass ZMP up to 20-70 mm outside the feet) and a 0.65 s start (the first launch from rest is
 gentler), with each case's own extras (:attr:`Case.heel_toe`: the 0.6 m cases' start stance rear
@@ -52,6 +53,7 @@ HEEL_TOE = (
     ("com_surface", '"reach"'),
     ("reach.rockers", "true"),
     ("reach.surface_fit", '"band"'),
+    ("reach.hip_model", '"segments"'),
     ("double_support_fraction", "0"),
     ("start.duration", "0.65"),
 )

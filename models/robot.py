@@ -125,6 +125,13 @@ class LegGeometry:
         hip: (3,) the hip-pitch joint centre relative to the root body's origin (pelvis frame).
         ankle_forward: ankle-pitch joint centre ahead of the sole centre along the sole's x
             (< 0: behind it).
+        masses: (3,) the thigh's, shank's and foot's mass, in [kg]: the bodies from the
+            hip-pitch joint's to the knee's, from the knee's to the ankle-pitch joint's, and the
+            ankle-pitch joint's subtree.
+        thigh_com: the thigh's CoM along the hip-to-knee line, from the hip, in [m].
+        shank_com: the shank's CoM along the knee-to-ankle line, from the knee, in [m].
+        foot_com: (2,) the foot's CoM from the ankle-pitch joint centre along the sole's x and
+            z axes, in [m].
     """
 
     thigh: float
@@ -132,6 +139,10 @@ class LegGeometry:
     ankle_height: float
     hip: FloatArray
     ankle_forward: float
+    masses: FloatArray
+    thigh_com: float
+    shank_com: float
+    foot_com: FloatArray
 
     @property
     def length(self) -> float:
@@ -193,6 +204,8 @@ class RobotDescription:
         straight_com_height: CoM height above the soles at ``qpos0`` (straight legs), in [m].
         stand_com_offset: (3,) the CoM minus the midpoint of the hip-pitch joint centres at the
             ``stand`` keyframe, in the root body's frame, in [m] (walking postures are near it).
+        upper_com_offset: (3,) the CoM of everything but the legs (from the hip-pitch joints'
+            bodies down) minus the hip-pitch joint centres' midpoint, root frame, in [m].
     """
 
     name: str
@@ -219,6 +232,7 @@ class RobotDescription:
     timestep: float
     straight_com_height: float
     stand_com_offset: FloatArray
+    upper_com_offset: FloatArray
 
     @property
     def weight(self) -> float:
@@ -446,12 +460,28 @@ def _leg(model: mujoco.MjModel, data: mujoco.MjData, side: Side, foot: FootDescr
     hip, knee, ankle = (data.xanchor[j] for j in joints)
     normal = data.site_xmat[foot.site].reshape(3, 3)[:, 2]
     r_root = data.xmat[root].reshape(3, 3)
+    bodies = [int(model.jnt_bodyid[j]) for j in joints]
+    sub_mass = [float(model.body_subtreemass[b]) for b in bodies]
+    sub_moment = [m * data.subtree_com[b] for m, b in zip(sub_mass, bodies, strict=True)]
+    masses = np.array([sub_mass[0] - sub_mass[1], sub_mass[1] - sub_mass[2], sub_mass[2]])
+    if np.any(masses <= 0.0):
+        raise ContractError(
+            describe(f"{side.value} leg's segment masses", masses.tolist(), "> 0 kg each", "thigh, shank, foot")
+        )
+    com_thigh = (sub_moment[0] - sub_moment[1]) / masses[0]
+    com_shank = (sub_moment[1] - sub_moment[2]) / masses[1]
+    sole = data.site_xmat[foot.site].reshape(3, 3)
+    foot_com = sole.T @ (data.subtree_com[bodies[2]] - ankle)
     return LegGeometry(
         thigh=float(np.linalg.norm(knee - hip)),
         shank=float(np.linalg.norm(ankle - knee)),
         ankle_height=float((ankle - data.site_xpos[foot.site]) @ normal),
         hip=_frozen(r_root.T @ (hip - data.xpos[root])),
         ankle_forward=float((ankle - data.site_xpos[foot.site]) @ data.site_xmat[foot.site].reshape(3, 3)[:, 0]),
+        masses=_frozen(masses),
+        thigh_com=float((com_thigh - hip) @ (knee - hip) / np.linalg.norm(knee - hip)),
+        shank_com=float((com_shank - knee) @ (ankle - knee) / np.linalg.norm(ankle - knee)),
+        foot_com=_frozen(np.array([foot_com[0], foot_com[2]])),
     )
 
 
@@ -547,7 +577,28 @@ def describe_robot(model: mujoco.MjModel, path: str | os.PathLike[str] | None = 
         timestep=float(model.opt.timestep),
         straight_com_height=float(data.subtree_com[root][2]) - sole_z,
         stand_com_offset=_stand_com_offset(model, stand, root, legs),
+        upper_com_offset=_upper_com_offset(model, data, root, legs),
     )
+
+
+def _upper_com_offset(
+    model: mujoco.MjModel, data: mujoco.MjData, root: int, legs: Mapping[Side, LegGeometry]
+) -> FloatArray:
+    """The CoM of all but the legs minus the hip-pitch joint centres' midpoint at ``qpos0``, root
+    frame [m] (``data`` holds ``qpos0``'s kinematics and CoMs).
+    """
+    total = float(model.body_subtreemass[root])
+    moment = total * data.subtree_com[root]
+    mass = total
+    for side in Side:
+        b = int(
+            model.jnt_bodyid[lookup(model, mujoco.mjtObj.mjOBJ_JOINT, contract.leg_joint(side, SAGITTAL_JOINTS[0]))]
+        )
+        moment = moment - model.body_subtreemass[b] * data.subtree_com[b]
+        mass -= float(model.body_subtreemass[b])
+    r_root = data.xmat[root].reshape(3, 3)
+    hip = np.mean([leg.hip for leg in legs.values()], axis=0)
+    return _frozen(r_root.T @ (moment / mass - data.xpos[root]) - hip)
 
 
 def _stand_com_offset(model: mujoco.MjModel, stand: int, root: int, legs: Mapping[Side, LegGeometry]) -> FloatArray:

@@ -15,6 +15,7 @@ from planner.errors import SpecError, SpecProblem
 
 SOLE_MARGIN = 0.02  # m added to a sole's length and width for the swing's clearance rectangle
 MAX_LENGTH = 10.0  # m, the largest body dimension accepted
+MAX_SHARE = 0.5  # the largest share of the total mass one leg segment may have (two legs)
 
 
 @dataclass(frozen=True)
@@ -33,6 +34,14 @@ class Body:
         com_above_hip: CoM above the hip joint centres at the robot's standing keyframe, m.
         com_ahead_of_hip: CoM ahead of the hip joint centres there, m (< 0: behind).
         dorsiflexion, plantarflexion: the ankle pitch limits, rad (both > 0).
+        thigh_mass, shank_mass, foot_mass: each leg's segments' shares of the total mass (the
+            ``"segments"`` hip model, :mod:`planner.hip_model`).
+        thigh_com, shank_com: the thigh's CoM from the hip and the shank's from the knee along
+            the segment, m.
+        foot_com_x, foot_com_z: the foot's CoM from the ankle joint centre along the sole's x
+            and z axes, m.
+        upper_com_above_hip, upper_com_ahead_of_hip: the CoM of everything but the legs above and
+            ahead of the hip joint centres' midpoint (upright pelvis), m.
 
     The leg fields fill the spec's ``[reach]`` table (:func:`planner.presets.build_preset`).
     """
@@ -51,6 +60,15 @@ class Body:
     com_ahead_of_hip: float
     dorsiflexion: float
     plantarflexion: float
+    thigh_mass: float
+    shank_mass: float
+    foot_mass: float
+    thigh_com: float
+    shank_com: float
+    foot_com_x: float
+    foot_com_z: float
+    upper_com_above_hip: float
+    upper_com_ahead_of_hip: float
 
     def __post_init__(self) -> None:
         for name in (
@@ -68,7 +86,31 @@ class Body:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and 0 < value < MAX_LENGTH):
                 raise SpecError([SpecProblem(f"body.{name}", value, f"a number in (0, {MAX_LENGTH:g}) m")])
-        for name in ("ankle_x", "com_ahead_of_hip"):
+        for name in ("thigh_mass", "shank_mass", "foot_mass"):
+            value = getattr(self, name)
+            if not (isinstance(value, int | float) and math.isfinite(value) and 0 <= value < MAX_SHARE):
+                raise SpecError(
+                    [SpecProblem(f"body.{name}", value, f"a share of the total mass in [0, {MAX_SHARE:g})")]
+                )
+        legs = 2.0 * (self.thigh_mass + self.shank_mass + self.foot_mass)
+        if legs >= 1.0:
+            raise SpecError(
+                [
+                    SpecProblem(
+                        "body.thigh_mass", self.thigh_mass, "two legs' shares summing below 1", f"they sum to {legs:g}"
+                    )
+                ]
+            )
+        for name in (
+            "ankle_x",
+            "com_ahead_of_hip",
+            "thigh_com",
+            "shank_com",
+            "foot_com_x",
+            "foot_com_z",
+            "upper_com_above_hip",
+            "upper_com_ahead_of_hip",
+        ):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and abs(value) < MAX_LENGTH):
                 raise SpecError(
@@ -95,5 +137,14 @@ REFERENCE_BODY = Body(
     com_ahead_of_hip=0.021914,
     dorsiflexion=0.9,
     plantarflexion=0.9,
+    thigh_mass=0.1,
+    shank_mass=0.0465,
+    foot_mass=0.0145,
+    thigh_com=0.1941,
+    shank_com=0.1949,
+    foot_com_x=0.05,
+    foot_com_z=-0.0357,
+    upper_com_above_hip=0.329936,
+    upper_com_ahead_of_hip=0.0,
 )
 """``models/biped``: the presets' defaults are chosen for it."""

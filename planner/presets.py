@@ -58,7 +58,16 @@ import numpy as np
 
 from planner.body import REFERENCE_BODY, SOLE_MARGIN, Body
 from planner.errors import SpecError, SpecProblem
-from planner.spec import SPEC_KEYS, GaitSpec, apply_overrides, degrees_exact, parse_value, similar, spec_from_dict
+from planner.spec import (
+    SEGMENT_FIELDS,
+    SPEC_KEYS,
+    GaitSpec,
+    apply_overrides,
+    degrees_exact,
+    parse_value,
+    similar,
+    spec_from_dict,
+)
 
 GRAVITY = 9.81  # m/s^2
 MAX_STEPS = 10_000  # n_steps above this is refused at once (a plan's memory is checked again later)
@@ -132,6 +141,7 @@ def reach_table(body: Body, heel_toe: bool) -> dict[str, Any]:
         "com_ahead_of_hip": body.com_ahead_of_hip,
         "dorsiflexion_deg": degrees_exact(body.dorsiflexion),
         "plantarflexion_deg": degrees_exact(body.plantarflexion),
+        **{k: getattr(body, k) for k in SEGMENT_FIELDS},
         "rolling": heel_toe,
     }
 

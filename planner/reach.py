@@ -28,16 +28,19 @@ which the presets fill from the robot's description):
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
 
+from planner.hip_model import hip_centres
 from planner.plan import ContactMode, Foothold, StepReach, Trajectory
 from planner.rotations import matrices_from_quats
 from planner.side import Side
 from planner.spec import ReachSpec
 
 FloatArray = NDArray[np.float64]
+Soles = Mapping[Side, tuple[FloatArray, FloatArray]]  # per side: sole positions (N, 3), rotations (N, 3, 3)
 
 
 def reach_length(r: ReachSpec) -> float:
@@ -45,13 +48,28 @@ def reach_length(r: ReachSpec) -> float:
     return math.sqrt(r.thigh**2 + r.shank**2 + 2.0 * r.thigh * r.shank * math.cos(r.knee_min))
 
 
-def hips(com: FloatArray, side: Side, r: ReachSpec) -> FloatArray:
-    """Hip joint centres (N, 3) of ``side`` for CoM positions (N, 3), m."""
+def hips(com: FloatArray, side: Side, r: ReachSpec, soles: Soles | None = None) -> FloatArray:
+    """Hip joint centres (N, 3) of ``side`` for CoM positions (N, 3), m. ``soles`` (per side, the
+    sole positions (N, 3) and rotations (N, 3, 3) at the same samples) are needed by
+    ``r.hip_model = "segments"`` (:mod:`planner.hip_model`); the keyframe model ignores them.
+    """
+    if r.hip_model != "keyframe":
+        return hip_pair(com, r, soles)[side]
     out = np.array(com, dtype=float, copy=True)
     out[:, 0] -= r.com_ahead_of_hip
     out[:, 2] -= r.com_above_hip
     out[:, 1] += side.sign * r.hip_width
     return out
+
+
+def hip_pair(com: FloatArray, r: ReachSpec, soles: Soles | None = None) -> dict[Side, FloatArray]:
+    """:func:`hips` of both sides (the segment model's fixed point solved once)."""
+    if r.hip_model == "keyframe":
+        return {side: hips(com, side, r) for side in Side}
+    if soles is None:
+        raise ValueError("hip_model 'segments' needs the soles")
+    feet = {s: (ankles(pos, rot, r), np.asarray(rot, dtype=float)) for s, (pos, rot) in soles.items()}
+    return hip_centres(com, r, feet)
 
 
 def ankles(position: FloatArray, rotation: FloatArray, r: ReachSpec) -> FloatArray:
@@ -127,10 +145,12 @@ def sample_legs(tr: Trajectory, r: ReachSpec) -> dict[Side, tuple[FloatArray, Fl
     ends of the swing). Sole poses are the trajectory's (rolled where it rolls).
     """
     out = {}
+    rots = {side: matrices_from_quats(tr.feet[side].quat) for side in Side}
+    pair = hip_pair(tr.com, r, {side: (np.asarray(tr.feet[side].position, dtype=float), rots[side]) for side in Side})
     for side in Side:
         foot = tr.feet[side]
-        rot = matrices_from_quats(foot.quat)
-        hip = hips(tr.com, side, r)
+        rot = rots[side]
+        hip = pair[side]
         ankle = ankles(foot.position, rot, r)
         slack, dorsi = leg(hip, ankle, rot, r)
         swing = np.asarray(foot.mode) == ContactMode.SWING

@@ -46,7 +46,7 @@ from scipy.sparse import coo_matrix, csr_matrix, hstack, identity, vstack
 
 from planner.errors import PlanError
 from planner.plan import ContactMode, FootTrajectory, Trajectory
-from planner.reach import ankles, hips, leg, reach_length, rolled
+from planner.reach import ankles, hip_pair, leg, reach_length, rolled
 from planner.reach_surface import ReachSurface
 from planner.rolling import Roll, rise_candidates
 from planner.rotations import matrices_from_quats
@@ -86,12 +86,13 @@ def bands(tr: Trajectory, rolls: list[Roll], r: ReachSpec, stride: int = STRIDE)
     lo = np.full(len(idx), -np.inf)
     hi = np.full(len(idx), np.inf)
     target = reach_length(r) - r.margin
+    soles = {s: (np.asarray(tr.feet[s].position)[idx], matrices_from_quats(tr.feet[s].quat[idx])) for s in Side}
+    pair = hip_pair(com, r, soles)
     for side in Side:
         foot = tr.feet[side]
         mode = np.asarray(foot.mode)[idx]
-        rot = matrices_from_quats(foot.quat[idx])
-        pos = np.asarray(foot.position)[idx]
-        hip = hips(com, side, r)
+        pos, rot = soles[side]
+        hip = pair[side]
         swing = mode == ContactMode.SWING
         # a swinging leg: closed form, hip z <= ankle z + sqrt(target^2 - horizontal^2)
         if np.any(swing):

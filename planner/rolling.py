@@ -214,6 +214,16 @@ class Support:
     half_width: float
 
 
+def _soles(
+    flat: Mapping[Side, tuple[FloatArray, FloatArray, NDArray[np.bool_]]], window: NDArray[np.bool_]
+) -> dict[Side, tuple[FloatArray, FloatArray]]:
+    """Both soles' flat poses over ``window``: the segment hip model's feet (a roll moves an ankle
+    by centimetres, which moves the hips by a few millimetres; the check measures the rolled
+    soles).
+    """
+    return {s: (flat[s][0][window], flat[s][1][window]) for s in Side}
+
+
 def _zmp_start(
     side: Side,
     window: NDArray[np.bool_],
@@ -292,7 +302,7 @@ def plan_rolls(
             window = (t >= t0) & (t <= t_end)
             if np.any(window) and a.lift_time > t0:
                 pos, rot, on = flat[side][0][window], flat[side][1][window], flat[side][2][window]
-                hip = hips(com[window], side, reach)
+                hip = hips(com[window], side, reach, _soles(flat, window))
                 need = least_pitch(hip, pos, rot, reach.toe, 1.0, reach.toe_off_max, reach, on)
                 tw = t[window]
                 template = Roll(side, "toe_off", reach.toe, 1.0, t0, t_peak, t_end, a)
@@ -348,7 +358,8 @@ def plan_rolls(
                 continue
             edge, direction = (reach.toe, 1.0) if down else (-reach.heel, -1.0)
             pos, rot, on = flat[side][0][window], flat[side][1][window], flat[side][2][window]
-            need = least_pitch(hips(com[window], side, reach), pos, rot, edge, direction, reach.strike_max, reach, on)
+            hip = hips(com[window], side, reach, _soles(flat, window))
+            need = least_pitch(hip, pos, rot, edge, direction, reach.strike_max, reach, on)
             tw = t[window]
             template = Roll(side, "strike", edge, direction, t_start, b.land_time, t1, b)
             strike: Roll | None

@@ -50,6 +50,17 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
     surface_fit = "lower"          # how the "reach" surface is fitted: "lower" (lowered where a
                                    # leg is short) or "band" (the highest smooth surface inside
                                    # the heights both legs and ankles allow)
+    hip_model = "keyframe"         # where the hips are for a CoM: "keyframe" (the fixed offsets
+                                   # above) or "segments" (the legs' mass moves with the feet)
+    thigh_mass = 0.1               # a thigh's share of the total mass ("segments")
+    shank_mass = 0.0465            # a shank's share
+    foot_mass = 0.0145             # a foot's share
+    thigh_com = 0.1941             # m, the thigh's CoM below the hip along the thigh
+    shank_com = 0.1949             # m, the shank's CoM below the knee along the shank
+    foot_com_x = 0.05              # m, the foot's CoM ahead of the ankle joint centre (sole axes)
+    foot_com_z = -0.0357           # m, and above it (< 0: below)
+    upper_com_above_hip = 0.329936 # m, CoM of all but the legs above the hip joint centres
+    upper_com_ahead_of_hip = 0.0   # m, and ahead of them
 
     [initial]                      # CoM lateral state as it crosses the first step's apex
     com_y = 0.0
@@ -308,6 +319,14 @@ class ReachSpec:
             short (:mod:`planner.reach_surface`), ``"band"`` takes the highest smooth surface
             inside the CoM heights both legs' reach and both ankles' limits allow
             (:mod:`planner.reach_band`).
+        hip_model: where the hips are for a CoM (:mod:`planner.hip_model`): ``"keyframe"`` at the
+            fixed offsets ``com_above_hip``, ``com_ahead_of_hip``; ``"segments"`` from the
+            segments' masses below, the legs' mass moving with the feet.
+        thigh_mass, shank_mass, foot_mass: a leg's segments' shares of the total mass.
+        thigh_com, shank_com: the thigh's CoM from the hip, the shank's from the knee, m.
+        foot_com_x, foot_com_z: the foot's CoM from the ankle joint centre in the sole's axes, m.
+        upper_com_above_hip, upper_com_ahead_of_hip: the CoM of all but the legs from the hip
+            joint centres' midpoint, m.
     """
 
     thigh: float = REFERENCE_BODY.thigh
@@ -336,6 +355,16 @@ class ReachSpec:
     rocker_min: float = math.radians(10.0)
     rocker_lead: float = 0.0
     surface_fit: str = "lower"
+    hip_model: str = "keyframe"
+    thigh_mass: float = REFERENCE_BODY.thigh_mass
+    shank_mass: float = REFERENCE_BODY.shank_mass
+    foot_mass: float = REFERENCE_BODY.foot_mass
+    thigh_com: float = REFERENCE_BODY.thigh_com
+    shank_com: float = REFERENCE_BODY.shank_com
+    foot_com_x: float = REFERENCE_BODY.foot_com_x
+    foot_com_z: float = REFERENCE_BODY.foot_com_z
+    upper_com_above_hip: float = REFERENCE_BODY.upper_com_above_hip
+    upper_com_ahead_of_hip: float = REFERENCE_BODY.upper_com_ahead_of_hip
 
 
 _REACH_LENGTHS = (
@@ -372,9 +401,24 @@ _REACH_KEYS = (
     "rockers",
     "surface_fit",
     "rocker_lead",
+    "hip_model",
+    *("thigh_mass", "shank_mass", "foot_mass"),
+    *("thigh_com", "shank_com", "foot_com_x", "foot_com_z", "upper_com_above_hip", "upper_com_ahead_of_hip"),
 )
 SURFACE_FITS = ("lower", "band")
-_REACH_NEW = ("rockers", "rocker_min", "rocker_lead", "surface_fit")  # written only off their defaults
+HIP_MODELS = ("keyframe", "segments")
+SEGMENT_SHARES = ("thigh_mass", "shank_mass", "foot_mass")
+SEGMENT_LENGTHS = (
+    "thigh_com",
+    "shank_com",
+    "foot_com_x",
+    "foot_com_z",
+    "upper_com_above_hip",
+    "upper_com_ahead_of_hip",
+)
+SEGMENT_FIELDS = (*SEGMENT_SHARES, *SEGMENT_LENGTHS)  # the robot's segments (Body), for "segments"
+# written only off their defaults
+_REACH_NEW = ("rockers", "rocker_min", "rocker_lead", "surface_fit", "hip_model", *SEGMENT_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -746,6 +790,15 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
         r.problem("reach.surface_fit", fit, "one of " + ", ".join(repr(f) for f in SURFACE_FITS))
         fit = "lower"
     values["surface_fit"] = fit
+    model = t.get("hip_model", "keyframe")
+    if model not in HIP_MODELS:
+        r.problem("reach.hip_model", model, "one of " + ", ".join(repr(m) for m in HIP_MODELS))
+        model = "keyframe"
+    values["hip_model"] = model
+    for key in SEGMENT_SHARES:
+        values[key] = r.number(t, key, "reach", getattr(d, key), lo=0.0, hi=0.5, hi_open=True)
+    for key in SEGMENT_LENGTHS:
+        values[key] = r.number(t, key, "reach", getattr(d, key), lo=-MAX_REACH_LENGTH, hi=MAX_REACH_LENGTH, unit="m")
     for key, default in (("rolling", True), ("rockers", False)):
         flag = t.get(key, default)
         if not isinstance(flag, bool):
@@ -765,6 +818,9 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
         r.problem(
             "reach.nominal_height", out.nominal_height, f"a number >= reach.least_height = {out.least_height:g} m"
         )
+    legs = 2.0 * (out.thigh_mass + out.shank_mass + out.foot_mass)
+    if legs >= 1.0:
+        r.problem("reach.thigh_mass", out.thigh_mass, "shares whose two legs sum below 1", f"they sum to {legs:g}")
     if out.rockers and not out.rolling:
         r.problem("reach.rockers", True, "false when reach.rolling is false", "a rocker is a roll of the foot")
     if out.rocker_lead >= min(out.toe, out.heel):
