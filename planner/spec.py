@@ -86,6 +86,8 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
     sole_width = 0.12              # m
     lift_fraction = 0.15           # share of the swing spent lifting before moving horizontally
     touchdown_speed = 0.0          # m/s downward at the planned landing (0: land at rest)
+    down_apex_share = 0.5          # share of a swing onto a lower board at which the foot is
+                                   # at its apex (later: it descends at the end)
 
     [integrator]
     method = "exact"               # "exact" (closed form / spectral) or "paper" (Eqs. 15-17)
@@ -251,6 +253,9 @@ class SwingSpec:
         lift_fraction: share of the swing time at each end spent moving vertically only.
         touchdown_speed: downward speed of the sole at the planned landing, m/s (0: it lands at
             rest, as in the paper's Fig. 5; see :mod:`planner.swing`).
+        down_apex_share: share of the swing at which a foot landing lower than it lifted is at
+            its apex (0.5: mid-swing, as every other swing; later keeps the foot high, nearer the
+            hip, while the stance heel is still down, and descends faster at the end).
     """
 
     clearance: float = 0.05
@@ -258,6 +263,7 @@ class SwingSpec:
     sole_width: float = 0.12
     lift_fraction: float = 0.15
     touchdown_speed: float = 0.0
+    down_apex_share: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -406,6 +412,7 @@ _REACH_KEYS = (
     *("thigh_com", "shank_com", "foot_com_x", "foot_com_z", "upper_com_above_hip", "upper_com_ahead_of_hip"),
 )
 SURFACE_FITS = ("lower", "band")
+MIN_APEX_SHARE = 0.2  # the earliest and (1 -) the latest share of a swing its apex may be at
 HIP_MODELS = ("keyframe", "segments")
 SEGMENT_SHARES = ("thigh_mass", "shank_mass", "foot_mass")
 SEGMENT_LENGTHS = (
@@ -677,6 +684,9 @@ def spec_from_dict(raw: Mapping[str, Any], source: str = "") -> GaitSpec:
         sole_width=r.number(t, "sole_width", "swing", d_sw.sole_width, lo=0.0, hi=1.0, unit="m"),
         lift_fraction=r.number(t, "lift_fraction", "swing", d_sw.lift_fraction, lo=0.0, hi=0.5, hi_open=True),
         touchdown_speed=r.number(t, "touchdown_speed", "swing", d_sw.touchdown_speed, lo=0.0, hi=1.0, unit="m/s"),
+        down_apex_share=r.number(
+            t, "down_apex_share", "swing", d_sw.down_apex_share, lo=MIN_APEX_SHARE, hi=1.0 - MIN_APEX_SHARE
+        ),
     )
 
     t = r.table(raw, "integrator", "integrator")
@@ -1089,7 +1099,12 @@ def spec_to_dict(spec: GaitSpec) -> dict[str, Any]:
         "start": stance(spec.start),
         "stop": stance(spec.stop),
         "lateral": {f.name: getattr(spec.lateral, f.name) for f in fields(spec.lateral)},
-        "swing": {f.name: getattr(spec.swing, f.name) for f in fields(spec.swing)},
+        # down_apex_share only off its default, so that a spec without it writes as before
+        "swing": {
+            f.name: getattr(spec.swing, f.name)
+            for f in fields(spec.swing)
+            if f.name != "down_apex_share" or spec.swing.down_apex_share != SwingSpec().down_apex_share
+        },
         "integrator": {"method": spec.integrator.method, "epsilon": spec.integrator.epsilon},
     }
     if spec.surface:

@@ -8,10 +8,13 @@ The swing lasts T from lift-off at t0. With tau = (t - t0) / T:
   r = (tau - a) / (1 - 2 a), so it moves vertically only during the first and last ``a`` =
   ``lift_fraction`` of the swing;
 * vertically it rises from the lift-off height to an apex height A over the first half with the
-  same profile, and descends to the landing height over the second half (C2 at the apex). With a
+  same profile, and descends to the landing height over the second half (C2 at the apex); onto a
+  lower board the apex is at the share ``down_apex_share`` of the swing instead of a half (the
+  foot stays high while the stance heel is down, then descends faster). With a
   touchdown speed v > 0 (``swing.touchdown_speed``; the paper's Fig. 5 lands at rest, v = 0) the
   descent is the quintic with z = A, z' = z'' = 0 at the apex and z = landing height, z' = -v,
-  z'' = 0 at the planned landing: with sigma = 2 tau - 1 and h = T / 2,
+  z'' = 0 at the planned landing: with sigma = (tau - a_z) / (1 - a_z) and h = (1 - a_z) T, a_z
+  the apex's share (1/2 but onto a lower board),
   z = A - (A - z1) s(sigma) + v h sigma^3 (1 - sigma)(4 - 3 sigma), never below the min-jerk
   descent, so a foot that meets ground higher than planned lands early by about height / v
   instead of the time a foot arriving at rest needs, and one that meets none keeps descending
@@ -86,6 +89,13 @@ class Swing:
     apex_height: float
     lift_fraction: float
     touchdown_speed: float = 0.0
+    apex_share: float = 0.5
+
+    def _shares(self, tau: FloatArray) -> tuple[NDArray[np.bool_], FloatArray, FloatArray]:
+        """(rising, rise/descent profile argument, its time span per unit) at shares ``tau``."""
+        a = self.apex_share
+        up = tau <= a
+        return up, np.where(up, tau / a, (1.0 - tau) / (1.0 - a)), np.where(up, a, 1.0 - a)
 
     def _horizontal(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         return horizontal_profile(t, self.t0, self.t1, self.lift_fraction)
@@ -93,16 +103,17 @@ class Swing:
     def _vertical(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         dur = self.t1 - self.t0
         tau = np.clip((t - self.t0) / dur, 0.0, 1.0)
-        up = tau <= 0.5  # noqa: PLR2004
+        up, arg, share = self._shares(tau)
         rise = np.where(up, self.apex_height - self.p0[2], self.apex_height - self.p1[2])
-        s, ds, dds = min_jerk(np.where(up, 2.0 * tau, 2.0 - 2.0 * tau))
-        h = 0.5 * dur
+        s, ds, dds = min_jerk(arg)
+        h = share * dur
         z = self.apex_height - rise * (1.0 - s)
         dz = np.where(up, rise, -rise) * ds / h
         ddz = rise * dds / h**2
         v = self.touchdown_speed
         if v > 0.0:  # the descent's touchdown-speed term (module docstring), zero at the apex
-            sig = np.where(up, 0.0, 2.0 * tau - 1.0)
+            a = self.apex_share
+            sig = np.where(up, 0.0, (tau - a) / (1.0 - a))
             z = z + v * h * sig**3 * (1.0 - sig) * (4.0 - 3.0 * sig)
             dz = dz + v * sig**2 * (12.0 - 28.0 * sig + 15.0 * sig**2)
             ddz = ddz + (v / h) * sig * (24.0 - 84.0 * sig + 60.0 * sig**2)
@@ -167,7 +178,8 @@ def plan_swing(
         SwingError: an obstacle lies under the sole at lift-off or touchdown.
     """
     apex = max(p0[2], p1[2]) + settings.clearance
-    trial = Swing(tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1, apex, settings.lift_fraction)
+    share = settings.down_apex_share if p1[2] < p0[2] else 0.5
+    trial = Swing(tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1, apex, settings.lift_fraction, 0.0, share)
     t = np.linspace(t0, t1, _CHECK_POINTS)
     s, _, _ = trial._horizontal(t)
     xy = p0[None, :2] + s[:, None] * (p1[:2] - p0[:2])[None, :]
@@ -177,14 +189,12 @@ def plan_swing(
     pts = xy[:, None, :] + sole[None, :, :]
     qx, qy = pts[..., 0], pts[..., 1]
     tau = (t - t0) / (t1 - t0)
-    up = tau <= 0.5  # noqa: PLR2004
+    up, arg, _ = trial._shares(tau)
     ground = terrain.height(qx, qy)
     ref = np.where(up[:, None], _plane(terrain, p0)(qx, qy), _plane(terrain, p1)(qx, qy))
     obstacle = np.where(ground > ref + OBSTACLE_TOLERANCE, ground, -np.inf).max(axis=1)
     need = obstacle + settings.clearance
-    s_u, _, _ = min_jerk(2.0 * tau)
-    s_d, _, _ = min_jerk(2.0 - 2.0 * tau)
-    frac = np.where(up, s_u, s_d)
+    frac, _, _ = min_jerk(arg)
     z_from = np.where(up, p0[2], p1[2])
     blocked = np.isfinite(obstacle) & (frac <= 0.0) & (need > z_from)
     if np.any(blocked):
@@ -198,6 +208,5 @@ def plan_swing(
     ok = np.isfinite(obstacle) & (frac > 0.0)
     if np.any(ok):
         apex = max(apex, float(np.max(z_from[ok] + (need[ok] - z_from[ok]) / frac[ok])))
-    return Swing(
-        tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1, apex, settings.lift_fraction, settings.touchdown_speed
-    )
+    ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1)
+    return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share)

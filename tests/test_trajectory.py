@@ -175,6 +175,53 @@ def test_a_touchdown_speed_lands_descending_and_keeps_the_clearance():
     np.testing.assert_allclose(np.gradient(b["velocity"][:, 2], dt)[smooth], b["acceleration"][smooth, 2], atol=1e-3)
 
 
+@pytest.mark.parametrize("v", [0.0, 0.25])
+def test_a_swing_onto_a_lower_board_peaks_at_its_apex_share_and_stays_c2(v: float):
+    """swing.down_apex_share: the apex moves to that share of the swing; the rise and descent
+    meet at rest (z' = z'' = 0) there, the derivatives are the position's, the ends unchanged."""
+    from planner.swing import Swing
+
+    kw = dict(p0=(0.0, 0.1, 0.2), p1=(0.6, 0.1, 0.0), q0=(1.0, 0.0, 0.0, 0.0), q1=(1.0, 0.0, 0.0, 0.0))
+    late = Swing(**kw, t0=1.0, t1=1.5, apex_height=0.25, lift_fraction=0.0, touchdown_speed=v, apex_share=0.7)
+    t = np.linspace(1.0, 1.5, 5001)
+    b = late.evaluate(t)
+    k = int(np.argmax(b["position"][:, 2]))
+    assert t[k] == pytest.approx(1.35, abs=1e-4) and b["position"][k, 2] == pytest.approx(0.25, abs=1e-12)
+    assert b["velocity"][k, 2] == pytest.approx(0.0, abs=1e-9) and abs(b["acceleration"][k, 2]) < 1e-6
+    np.testing.assert_allclose(b["position"][[0, -1]], [kw["p0"], kw["p1"]], atol=1e-12)
+    assert b["velocity"][-1, 2] == pytest.approx(-v, abs=1e-12)
+    dt = t[1] - t[0]
+    np.testing.assert_allclose(np.gradient(b["position"][:, 2], dt)[1:-1], b["velocity"][1:-1, 2], atol=2e-4)
+    smooth = np.abs(t - 1.35) > 1.5 * dt
+    smooth[[0, -1]] = False
+    np.testing.assert_allclose(np.gradient(b["velocity"][:, 2], dt)[smooth], b["acceleration"][smooth, 2], atol=2e-3)
+
+
+def test_the_down_apex_share_moves_only_swings_onto_lower_boards_and_keeps_their_clearance():
+    # the fixed CoM surface: on the reach surface the swing feet move the surface itself
+    spec = build_preset("inclined", seed=0, overrides={"com_surface": '"fixed"', "reach.rolling": "false"})
+    base = planner.plan(spec)
+    late = planner.plan(dataclasses.replace(spec, swing=dataclasses.replace(spec.swing, down_apex_share=0.7)))
+    moved = 0
+    for side in Side:
+        f, g = base.trajectory.feet[side], late.trajectory.feet[side]
+        np.testing.assert_array_equal(f.contact, g.contact)
+        same = np.all(f.position == g.position, axis=1)
+        moved += int(np.sum(~same))
+        lifts = [h for h in base.footholds if h.foot == side]
+        for a, b in itertools.pairwise(lifts):
+            span = (base.trajectory.t > a.lift_time) & (base.trajectory.t < b.land_time)
+            down = b.position[2] < a.position[2]
+            assert np.all(same[span]) != down  # exactly the swings onto lower boards move
+    assert moved > 0
+    terrain = late.terrain
+    for side in Side:
+        g = late.trajectory.feet[side]
+        air = ~g.contact
+        ground = terrain.height(g.position[air, 0], g.position[air, 1])
+        assert np.all(g.position[air, 2] >= ground - 1e-9)
+
+
 def test_touchdown_speed_reaches_the_plan_and_zero_leaves_it_unchanged():
     base = planner.plan(lipm_spec(n=3))
     assert base.spec.swing.touchdown_speed == 0.0
@@ -230,3 +277,14 @@ def test_plan_json_has_the_fixed_field_names(inclined: planner.Plan):
 def test_trajectory_arrays_are_read_only(inclined: planner.Plan):
     with pytest.raises(ValueError):
         inclined.trajectory.com[0, 0] = 1.0
+
+
+def test_the_down_apex_share_is_a_checked_spec_field_written_only_off_its_default():
+    from planner.spec import SpecError, spec_from_dict, spec_to_dict
+
+    base = spec_to_dict(build_preset("flat"))
+    assert "down_apex_share" not in base["swing"]
+    late = spec_from_dict({**base, "swing": {**base["swing"], "down_apex_share": 0.7}})
+    assert late.swing.down_apex_share == 0.7 and spec_from_dict(spec_to_dict(late)) == late
+    with pytest.raises(SpecError, match=r"swing\.down_apex_share"):
+        spec_from_dict({**base, "swing": {**base["swing"], "down_apex_share": 0.95}})
