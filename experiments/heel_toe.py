@@ -19,8 +19,10 @@ fitted to the legs' band (``reach.surface_fit = "band"``), the hips placed by th
 (``reach.hip_model = "segments"``: the legs' mass moves with the feet), no multi-contact window
 (``double_support_fraction = 0``: with a foot rolling on an edge the quintic windows put the
 point-mass ZMP up to 20-70 mm outside the feet) and a 0.65 s start (the first launch from rest is
-gentler), with each case's own extras (:attr:`Case.heel_toe`: the 0.6 m cases' start stance rear
-foot three quarters of a step back, a shorter start where the first apex is near).
+gentler), with each case's own extras (:attr:`Case.heel_toe`: on flat 0.6 m steps the start
+stance's rear foot three quarters of a step back, a shorter start where the first apex is near;
+on the paper's terrain :data:`INCLINED_EXTRAS`). ``inclined_level`` is ``inclined`` with level
+boards (``tilt_deg = 0``), the same rises and steps: what the 10 deg rolls cost.
 """
 
 from __future__ import annotations
@@ -58,6 +60,18 @@ HEEL_TOE = (
     ("start.duration", "0.65"),
 )
 GAITS = ("today", "heel_toe")
+# the paper's terrain: the start stance's rear foot a step back and a 0.4 s start (the first swing
+# then lasts 0.7 s, not 0.44 s: its leg's momentum surged the CoM forward), 30 mm of leg slack,
+# swings onto lower boards at their apex at 65 % of the swing (the foot stays within the leg's
+# reach while the stance heel is down) and moving forward from lift-off (lift_fraction 0: a
+# slower horizontal profile)
+INCLINED_EXTRAS = (
+    ("start.foot_x", "-0.6"),
+    ("start.duration", "0.4"),
+    ("reach.margin", "0.03"),
+    ("swing.down_apex_share", "0.65"),
+    ("lift_fraction", "0"),
+)
 
 
 @dataclass(frozen=True)
@@ -84,8 +98,16 @@ CASES = (
         "inclined",
         "inclined",
         (),
-        (("start.foot_x", "-0.45"), ("reach.margin", "0.03")),
+        INCLINED_EXTRAS,
         "the paper's Fig. 7a-b parameters: every target on >= 4 of 5 seeds",
+        random_terrain=True,
+    ),
+    Case(
+        "inclined_level",
+        "inclined",
+        (("tilt_deg", "0"),),
+        INCLINED_EXTRAS,
+        "the same rises and steps on level boards (no 10 deg rolls): what the rolls cost",
         random_terrain=True,
     ),
     Case(

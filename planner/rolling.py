@@ -26,6 +26,10 @@ by the end of the double support and pushes on its heel edge as a flat sole).
   latest of 12 starts between the need's onset and the window's start whose pitch covers the
   need): a foot on its toe has no heel to push from, so the double support keeps its whole
   support polygon for as long as it can.
+* **In the air** (a ``"swing"`` roll) the sole pitches further toes-down about its toe where the
+  swinging ankle needs more dorsiflexion than the toe-off leaves it (the knee flexes most in
+  mid-swing): from lift-off to ``toe_off_peak``, held, and back at zero by the earliest time up
+  to ``1 - strike_swing`` of the swing that covers the need, capped at ``toe_off_max``.
 * **Heel strike / toe strike.** The foot that lands at a window's start builds up a pitch over
   the last ``strike_swing`` of its swing and rolls flat over the window, p = P (1 - s(u)): about
   its heel (toes up), or about its toe on a step down of more than :data:`STEP_DOWN` (the
@@ -169,6 +173,35 @@ def _fit_rise(need: FloatArray, t: FloatArray, template: Roll, reach: ReachSpec)
         if np.all(peak * shape >= need - _TINY):
             return last
     return replace(last, pitch=cap)
+
+
+def _fit_air(
+    deficit: FloatArray, t: FloatArray, lift: Foothold, t_peak: float, t_end: float, reach: ReachSpec
+) -> Roll | None:
+    """The swinging sole's extra toes-down pitch about its toe (a ``"swing"`` roll) covering
+    ``deficit`` (what the toe-off leaves of the airborne ankle's need at times ``t``): rising from
+    lift-off to ``t_peak``, held, falling by a time from ``t_end`` to the last of ``t``: the
+    earliest fall that covers, with the least peak there (or, capped at ``toe_off_max``, the least
+    uncovered need); ``None`` when nothing is needed.
+    """
+    if not np.any(deficit > _TINY):
+        return None
+    assert lift.lift_time is not None
+    last = float(t[-1])
+    best: tuple[float, float, Roll] | None = None  # (uncovered, peak, roll)
+    for t_fall in np.linspace(max(t_end, t_peak + MIN_RISE), max(last, t_end), _CANDIDATES).tolist():
+        for t_hold in np.linspace(t_peak, max(t_peak, t_fall - MIN_RISE), _CANDIDATES).tolist():
+            roll = Roll(lift.foot, "swing", reach.toe, 1.0, lift.lift_time, t_peak, t_fall, lift, t_hold=t_hold)
+            shape = roll.profile(t)[0]
+            peak = _peak(deficit, shape, reach.toe_off_max)
+            uncovered = float(np.max(np.maximum(deficit - peak * shape, 0.0)))
+            key = (uncovered > _TINY, peak if uncovered <= _TINY else uncovered)
+            if best is None or key < (best[0] > _TINY, best[1] if best[0] <= _TINY else best[0]):
+                best = (uncovered, peak, replace(roll, pitch=peak))
+        if best is not None and best[0] <= _TINY:
+            break  # the earliest fall that covers
+    assert best is not None
+    return best[2] if best[1] > 0 else None
 
 
 def _fit(
@@ -331,15 +364,18 @@ def plan_rolls(
                 # in the air the ankle counts too: a flat sole far behind the hip early in the
                 # swing needs more dorsiflexion than the ankle has, so the sole pitches further
                 # toes-down about its toe after lift-off (never on the ground: no CoP on the toe
-                # for an air-borne need)
-                air = ~on
+                # for an air-borne need), for as long into the swing as the knee's flexion needs
+                # it (at most until the strike may begin)
+                air = (t > a.lift_time) & (t <= a.lift_time + (1.0 - reach.strike_swing) * swing) & ~flat[side][2]
                 if np.any(air):
-                    need_air = least_pitch(hip[air], pos[air], rot[air], reach.toe, 1.0, reach.toe_off_max, reach)
-                    have = best.profile(tw[air])[0] if best is not None else np.zeros(int(np.sum(air)))
-                    shape = Roll(side, "swing", reach.toe, 1.0, a.lift_time, t_peak, t_end, a).profile(tw[air])[0]
-                    extra = _peak(np.maximum(need_air - have, 0.0), shape, reach.toe_off_max)
-                    if extra > 0:
-                        rolls.append(Roll(side, "swing", reach.toe, extra, a.lift_time, t_peak, t_end, a))
+                    hip_air = hips(com[air], side, reach, _soles(flat, air))
+                    need_air = least_pitch(
+                        hip_air, flat[side][0][air], flat[side][1][air], reach.toe, 1.0, reach.toe_off_max, reach
+                    )
+                    have = best.profile(t[air])[0] if best is not None else np.zeros(int(np.sum(air)))
+                    extra = _fit_air(np.maximum(need_air - have, 0.0), t[air], a, t_peak, t_end, reach)
+                    if extra is not None:
+                        rolls.append(extra)
             # strike: b lands at b.land_time; it rolls flat by the lift of the trailing foot
             trailing = [f for f in by_side[side.other] if f.land_time <= b.land_time]
             if not trailing:

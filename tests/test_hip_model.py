@@ -130,3 +130,37 @@ def test_segment_hips_put_the_planned_ankle_where_the_ik_would():
     seg = sample_legs(tr, replace(r, hip_model="segments"))
     diff = np.nanmax(seg[Side.LEFT][1] - key[Side.LEFT][1])
     assert math.radians(1.0) < diff < math.radians(10.0), math.degrees(diff)
+
+
+def test_a_swinging_sole_pitches_toes_down_for_as_long_as_its_ankle_needs():
+    """The airborne toe-off ("swing" roll, planner.rolling) covers the swinging ankle's need into
+    mid-swing, where the knee flexes most: on 3 cm rises at 0.35 m steps (heel-to-toe) the
+    swinging ankle needed 72 deg of dorsiflexion (the limit is 51.6) when the roll had to be back
+    at zero by half the swing."""
+    import planner
+    from planner.plan import ContactMode
+    from planner.reach import hip_pair, leg
+    from planner.rotations import matrices_from_quats
+
+    over = {
+        "step_length": "0.35",
+        "apex_velocity": "0.45",
+        "max_rise": "0.03",
+        "com_height": "0.95",
+        "step_width": "0.225",
+        "lift_fraction": "0",
+        "reach.rolling": "true",
+        "com_surface": '"reach"',
+        "reach.rockers": "true",
+        "double_support_fraction": "0",
+        "reach.hip_model": '"segments"',
+    }
+    p = planner.plan(build_preset("inclined", seed=2, overrides=over))
+    tr, r = p.trajectory, p.spec.reach
+    assert tr is not None and r is not None
+    rots = {s: matrices_from_quats(tr.feet[s].quat) for s in Side}
+    pair = hip_pair(tr.com, r, {s: (tr.feet[s].position, rots[s]) for s in Side})
+    for side in Side:
+        _, dorsi = leg(pair[side], ankles(tr.feet[side].position, rots[side], r), rots[side], r)
+        swing = np.asarray(tr.feet[side].mode) == ContactMode.SWING
+        assert np.max(dorsi[swing]) < r.dorsiflexion + math.radians(1.0), (side, math.degrees(np.max(dorsi[swing])))
