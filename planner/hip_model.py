@@ -19,9 +19,11 @@ models of the hips, chosen by ``[reach] hip_model`` (:class:`~planner.spec.Reach
   f_i = a_i + R_i (x_f, 0, z_f). Given c and the feet, p solves this fixed point (Newton-like
   iteration with the constant gain below; it contracts by about 0.15 per iteration).
 
-  Measured on the heel-to-toe ``inclined`` plan (seed 0) against the IK's own hips: the keyframe
-  model is up to 56 mm off (10-17 mm on average: a foot far behind or a swinging knee pulls the
-  CoM away from the hips), the segment model 14 mm without the heading and a few mm with it.
+  Measured on the heel-to-toe ``inclined`` plan (seed 0) against the IK's own hips (every 5th
+  sample of its 21 s): the keyframe model is 15-16 mm off on average and 59.6 mm at most (a foot
+  far behind or a swinging knee pulls the CoM away from the hips), the segment model 0.1 mm on
+  average and 9.3 mm at most; against MuJoCo's CoM for the same pelvis and feet it is exact (to
+  1e-6 m, ``tests/test_hip_model.py``).
 
 Neither model is in the paper, whose point-mass pendulum has no legs.
 """
