@@ -16,6 +16,16 @@ from planner.errors import SpecError, SpecProblem
 SOLE_MARGIN = 0.02  # m added to a sole's length and width for the swing's clearance rectangle
 MAX_LENGTH = 10.0  # m, the largest body dimension accepted
 MAX_SHARE = 0.5  # the largest share of the total mass one leg segment may have (two legs)
+SEGMENT_SHARES = ("thigh_mass", "shank_mass", "foot_mass")  # shares of the total mass
+SEGMENT_LENGTHS = (  # m, signed
+    "thigh_com",
+    "shank_com",
+    "foot_com_x",
+    "foot_com_z",
+    "upper_com_above_hip",
+    "upper_com_ahead_of_hip",
+)
+SEGMENT_FIELDS = (*SEGMENT_SHARES, *SEGMENT_LENGTHS)  # the segment hip model's (planner.hip_model)
 
 
 @dataclass(frozen=True)
@@ -86,7 +96,7 @@ class Body:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and 0 < value < MAX_LENGTH):
                 raise SpecError([SpecProblem(f"body.{name}", value, f"a number in (0, {MAX_LENGTH:g}) m")])
-        for name in ("thigh_mass", "shank_mass", "foot_mass"):
+        for name in SEGMENT_SHARES:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and 0 <= value < MAX_SHARE):
                 raise SpecError(
@@ -101,16 +111,7 @@ class Body:
                     )
                 ]
             )
-        for name in (
-            "ankle_x",
-            "com_ahead_of_hip",
-            "thigh_com",
-            "shank_com",
-            "foot_com_x",
-            "foot_com_z",
-            "upper_com_above_hip",
-            "upper_com_ahead_of_hip",
-        ):
+        for name in ("ankle_x", "com_ahead_of_hip", *SEGMENT_LENGTHS):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and abs(value) < MAX_LENGTH):
                 raise SpecError(

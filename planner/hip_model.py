@@ -89,20 +89,14 @@ def segment_com(pelvis: FloatArray, psi: FloatArray, feet: Feet, r: ReachSpec) -
     return np.asarray(out, dtype=float)
 
 
-def hip_centres(com: FloatArray, r: ReachSpec, feet: Feet | None = None) -> dict[Side, FloatArray]:
-    """Per side, the hip joint centres (N, 3) for CoM positions ``com`` (N, 3), m.
-
-    ``feet`` (ankle centres and sole rotations per side) is needed by ``hip_model = "segments"``
-    and ignored by ``"keyframe"``.
+def hip_centres(com: FloatArray, r: ReachSpec, feet: Feet) -> dict[Side, FloatArray]:
+    """Per side, the segment model's hip joint centres (N, 3) for CoM positions ``com`` (N, 3) and
+    the feet (ankle centres and sole rotations per side), m. The keyframe model is
+    :func:`planner.reach.hips`.
     """
     com = np.asarray(com, dtype=float)
-    if r.hip_model == "keyframe" or feet is None:
-        if r.hip_model != "keyframe":
-            raise ValueError("hip_model 'segments' needs the feet")
-        base = com - np.array([r.com_ahead_of_hip, 0.0, r.com_above_hip])
-        return {side: base + np.array([0.0, side.sign * r.hip_width, 0.0]) for side in Side}
     psi = headings(feet)
-    pelvis = com - np.array([r.com_ahead_of_hip, 0.0, r.com_above_hip])
+    pelvis = com - np.array([r.com_ahead_of_hip, 0.0, r.com_above_hip])  # the keyframe's: a start
     gain = _gain(r)
     for _ in range(MAX_ITERATIONS):
         err = com - segment_com(pelvis, psi, feet, r)

@@ -56,10 +56,9 @@ from typing import Any
 
 import numpy as np
 
-from planner.body import REFERENCE_BODY, SOLE_MARGIN, Body
+from planner.body import REFERENCE_BODY, SEGMENT_FIELDS, SOLE_MARGIN, Body
 from planner.errors import SpecError, SpecProblem
 from planner.spec import (
-    SEGMENT_FIELDS,
     SPEC_KEYS,
     GaitSpec,
     apply_overrides,

@@ -188,20 +188,21 @@ def _fit_air(
         return None
     assert lift.lift_time is not None
     last = float(t[-1])
-    best: tuple[float, float, Roll] | None = None  # (uncovered, peak, roll)
+    # ranked by (not covered, least peak if covered else least uncovered need)
+    best: tuple[tuple[bool, float], Roll] | None = None
     for t_fall in np.linspace(max(t_end, t_peak + MIN_RISE), max(last, t_end), _CANDIDATES).tolist():
         for t_hold in np.linspace(t_peak, max(t_peak, t_fall - MIN_RISE), _CANDIDATES).tolist():
             roll = Roll(lift.foot, "swing", reach.toe, 1.0, lift.lift_time, t_peak, t_fall, lift, t_hold=t_hold)
             shape = roll.profile(t)[0]
             peak = _peak(deficit, shape, reach.toe_off_max)
             uncovered = float(np.max(np.maximum(deficit - peak * shape, 0.0)))
-            key = (uncovered > _TINY, peak if uncovered <= _TINY else uncovered)
-            if best is None or key < (best[0] > _TINY, best[1] if best[0] <= _TINY else best[0]):
-                best = (uncovered, peak, replace(roll, pitch=peak))
-        if best is not None and best[0] <= _TINY:
+            key = (uncovered > _TINY, uncovered if uncovered > _TINY else peak)
+            if best is None or key < best[0]:
+                best = (key, replace(roll, pitch=peak))
+        if best is not None and not best[0][0]:
             break  # the earliest fall that covers
     assert best is not None
-    return best[2] if best[1] > 0 else None
+    return best[1] if best[1].pitch > 0 else None
 
 
 def _fit(

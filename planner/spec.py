@@ -124,7 +124,7 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from planner.body import REFERENCE_BODY
+from planner.body import MAX_SHARE, REFERENCE_BODY, SEGMENT_FIELDS, SEGMENT_LENGTHS, SEGMENT_SHARES
 from planner.errors import MISSING, SpecError, SpecProblem
 from planner.side import Side
 
@@ -408,22 +408,11 @@ _REACH_KEYS = (
     "surface_fit",
     "rocker_lead",
     "hip_model",
-    *("thigh_mass", "shank_mass", "foot_mass"),
-    *("thigh_com", "shank_com", "foot_com_x", "foot_com_z", "upper_com_above_hip", "upper_com_ahead_of_hip"),
+    *SEGMENT_FIELDS,
 )
 SURFACE_FITS = ("lower", "band")
 MIN_APEX_SHARE = 0.2  # the earliest and (1 -) the latest share of a swing its apex may be at
 HIP_MODELS = ("keyframe", "segments")
-SEGMENT_SHARES = ("thigh_mass", "shank_mass", "foot_mass")
-SEGMENT_LENGTHS = (
-    "thigh_com",
-    "shank_com",
-    "foot_com_x",
-    "foot_com_z",
-    "upper_com_above_hip",
-    "upper_com_ahead_of_hip",
-)
-SEGMENT_FIELDS = (*SEGMENT_SHARES, *SEGMENT_LENGTHS)  # the robot's segments (Body), for "segments"
 # written only off their defaults
 _REACH_NEW = ("rockers", "rocker_min", "rocker_lead", "surface_fit", "hip_model", *SEGMENT_FIELDS)
 
@@ -806,7 +795,7 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
         model = "keyframe"
     values["hip_model"] = model
     for key in SEGMENT_SHARES:
-        values[key] = r.number(t, key, "reach", getattr(d, key), lo=0.0, hi=0.5, hi_open=True)
+        values[key] = r.number(t, key, "reach", getattr(d, key), lo=0.0, hi=MAX_SHARE, hi_open=True)
     for key in SEGMENT_LENGTHS:
         values[key] = r.number(t, key, "reach", getattr(d, key), lo=-MAX_REACH_LENGTH, hi=MAX_REACH_LENGTH, unit="m")
     for key, default in (("rolling", True), ("rockers", False)):

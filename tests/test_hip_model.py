@@ -78,12 +78,14 @@ def test_the_hips_solve_the_segment_model_for_a_com_and_the_feet():
 
 
 def test_the_keyframe_model_needs_no_feet_and_the_segment_model_does():
+    from planner.reach import hip_pair
+
     com = np.array([[0.0, 0.0, 1.0]])
     r = ReachSpec()
-    out = hip_centres(com, r)
+    out = hip_pair(com, r)
     np.testing.assert_allclose(out[Side.LEFT], [[-r.com_ahead_of_hip, r.hip_width, 1.0 - r.com_above_hip]])
     with pytest.raises(ValueError, match="segments"):
-        hip_centres(com, replace(r, hip_model="segments"))
+        hip_pair(com, replace(r, hip_model="segments"))
 
 
 def test_the_circular_mean_heading_of_two_soles():
