@@ -33,6 +33,7 @@ from controllers.contacts import (
     shared_tangential_map,
     wrench_matrix,
 )
+from controllers.dynamic_filter import MAX_PASSES
 from controllers.errors import InvalidPlan
 from controllers.ik import JointTrajectory
 from controllers.policy import MODE_SAFE, FailurePolicy, FailurePolicyConfig, TickFailure
@@ -235,6 +236,11 @@ class WBCConfig:
             if infeasible, with the stance soles' no-acceleration rows relaxed (slack costed
             ``fallback.slack_weight``; dynamics, torque limits and friction stay hard).
         fallback: the fallback's settings.
+        dynamic_filter: IK passes along the plan's CoM corrected by the dynamic filter
+            (:mod:`controllers.dynamic_filter`: the whole body's ZMP, not the point mass's, on the
+            plan's pivot), in [0, MAX_PASSES]; 0 (the default) tracks the plan's CoM. The walk's
+            driver runs the filter (:func:`experiments.episode.tracked`); the controller tracks
+            the plan it is given.
         refresh_kinematics: run ``mj_forward`` at the start of ``compute``. Needed after
             ``mj_step`` (whose derived quantities belong to the state before the step); turn it
             off when the caller runs ``mj_step1`` before ``compute`` and ``mj_step2`` after.
@@ -266,6 +272,7 @@ class WBCConfig:
     corner_release: float = 0.005
     qp_fallback: int = 0
     fallback: FallbackConfig = field(default_factory=FallbackConfig)
+    dynamic_filter: int = 0
     refresh_kinematics: bool = True
     weights: WBCWeights = field(default_factory=WBCWeights)
     qp: QPSettings = field(default_factory=QPSettings)
@@ -310,6 +317,11 @@ class WBCConfig:
             raise ValueError(
                 f"WBCConfig.qp_fallback must be 0 or 1, got {self.qp_fallback!r}; "
                 "hint: 1 solves a failed tick again with DAQP, relaxing the stance rows if infeasible"
+            )
+        if isinstance(self.dynamic_filter, bool) or self.dynamic_filter not in range(MAX_PASSES + 1):
+            raise ValueError(
+                f"WBCConfig.dynamic_filter must be an integer in [0, {MAX_PASSES}], got {self.dynamic_filter!r}; "
+                "hint: 1 corrects the plan's CoM once for the whole body's angular momentum"
             )
         if isinstance(self.corner_sensing, bool) or self.corner_sensing not in (0, 1):
             raise ValueError(

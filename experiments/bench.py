@@ -21,7 +21,7 @@ import numpy as np
 
 import planner
 from experiments.config import EpisodeConfig
-from experiments.episode import Episode, Observer, controller_on, drive, ik_trajectory, prepare
+from experiments.episode import Episode, Observer, controller_on, drive, prepare, tracked
 from experiments.errors import ExperimentError
 from experiments.exits import exit_for
 from models.errors import RobotError
@@ -59,8 +59,8 @@ def run(
     plan = prepared.plan
     episode = Episode(prepared)
     t0 = time.perf_counter()
-    jt = ik_trajectory(episode)
-    controller = controller_on(episode, jt)
+    tracking = tracked(episode)
+    controller = controller_on(episode, tracking)
     ik_time = time.perf_counter() - t0
     scene, data = episode.plant, episode.data
     n = int(plan.duration / scene.model.opt.timestep)
@@ -91,7 +91,7 @@ def run(
     # the whole episode as experiments.walk runs it (measurement, log, events), the same IK
     episode.reset()
     clock: list[float] = []
-    failure = drive(episode, controller_on(episode, jt), Observer(), clock)
+    failure = drive(episode, controller_on(episode, tracking), Observer(), clock)
     full = clock[0]
     sim_time = n * scene.model.opt.timestep
     rtf, rtf_full, rtf_physics = sim_time / control, sim_time / full, sim_time / physics

@@ -45,7 +45,7 @@ from dm_env import TimeStep, specs
 
 from controllers.wbc import WholeBodyController
 from experiments.config import EpisodeConfig
-from experiments.episode import Episode, controller_on, ik_trajectory, prepare
+from experiments.episode import Episode, controller_on, prepare, tracked
 from experiments.errors import ExperimentError
 from experiments.failure import Failure
 from experiments.metrics import Metrics
@@ -196,8 +196,8 @@ class BuiltinPolicy:
 
     def __init__(self, env: WalkEnvironment):
         self.env = env
-        self._jt = ik_trajectory(env.episode)
-        self.controller: WholeBodyController = controller_on(env.episode, self._jt)
+        self._tracking = tracked(env.episode)
+        self.controller: WholeBodyController = controller_on(env.episode, self._tracking)
         self._fresh = True
         self._model = env.episode.nominal.model
         self._data = mujoco.MjData(self._model)
@@ -205,7 +205,7 @@ class BuiltinPolicy:
     def __call__(self, timestep: TimeStep) -> np.ndarray:
         """The torques for this observation (the stand torques once the controller has failed)."""
         if timestep.first() and not self._fresh:
-            self.controller = controller_on(self.env.episode, self._jt)
+            self.controller = controller_on(self.env.episode, self._tracking)
         self._fresh = False
         obs: Mapping[str, np.ndarray] = timestep.observation
         d = self._data

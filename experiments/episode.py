@@ -27,6 +27,7 @@ import mujoco
 import numpy as np
 
 import planner
+from controllers.dynamic_filter import FilterReport, filter_plan
 from controllers.ik import JointTrajectory, solve_plan
 from controllers.phases import step_at
 from controllers.step_adjust import Replan
@@ -364,6 +365,18 @@ def _controller_failure(controller: WholeBodyController, plan: planner.Plan, t: 
     )
 
 
+@dataclass(frozen=True)
+class Tracked:
+    """What the whole-body controller tracks: the plan (the episode's, or its CoM corrected by
+    the dynamic filter, :mod:`controllers.dynamic_filter`), the IK along it, and the filter's
+    report (``None`` without the filter).
+    """
+
+    plan: planner.Plan
+    jt: JointTrajectory
+    report: FilterReport | None = None
+
+
 def ik_trajectory(episode: Episode) -> JointTrajectory:
     """The IK over the whole plan, on the nominal model, from the episode's start state.
 
@@ -375,23 +388,44 @@ def ik_trajectory(episode: Episode) -> JointTrajectory:
     return solve_plan(nominal.model, episode.plan, config=config.ik, q_start=nominal.data.qpos, robot=episode.robot)
 
 
-def controller_on(episode: Episode, jt: JointTrajectory) -> WholeBodyController:
-    """A fresh whole-body QP controller tracking ``jt`` on the nominal model."""
+def tracked(episode: Episode) -> Tracked:
+    """The IK over the whole plan and, with ``controller.dynamic_filter`` passes, the plan's CoM
+    corrected by the dynamic filter and the IK along it.
+
+    Raises:
+        controllers.errors.UnreachablePlan: the IK cannot follow the plan (or the corrected CoM).
+    """
+    jt = ik_trajectory(episode)
     config = episode.prepared.resolved.episode
-    plan = episode.plan
+    passes = config.controller.dynamic_filter
+    if passes == 0:
+        return Tracked(episode.plan, jt)
+    nominal = episode.nominal
+    plan, jt, report = filter_plan(nominal.model, episode.plan, jt, passes, config.ik, nominal.data.qpos, episode.robot)
+    return Tracked(plan, jt, report)
+
+
+def controller_on(episode: Episode, tracking: Tracked) -> WholeBodyController:
+    """A fresh whole-body QP controller tracking ``tracking`` on the nominal model."""
+    config = episode.prepared.resolved.episode
+    plan = tracking.plan
     return WholeBodyController(
-        episode.nominal.model, plan, jt, config.controller, friction=plan.terrain.friction, robot=episode.robot
+        episode.nominal.model, plan, tracking.jt, config.controller, friction=plan.terrain.friction, robot=episode.robot
     )
 
 
-def builtin_controller(episode: Episode) -> WholeBodyController:
-    """The built-in controller of an episode: the IK over the whole plan, then the whole-body QP,
+def builtin_controller(episode: Episode, observer: Observer | None = None) -> WholeBodyController:
+    """The built-in controller of an episode: the IK over the whole plan (and the dynamic filter,
+    whose report goes to ``observer`` as a ``dynamic_filter`` event), then the whole-body QP,
     both on the nominal model.
 
     Raises:
         controllers.errors.UnreachablePlan: the IK cannot follow the plan.
     """
-    return controller_on(episode, ik_trajectory(episode))
+    tracking = tracked(episode)
+    if tracking.report is not None and observer is not None:
+        observer.event("dynamic_filter", **tracking.report.to_json())
+    return controller_on(episode, tracking)
 
 
 def replan_record(r: Replan) -> dict[str, Any]:
@@ -468,7 +502,7 @@ def run_prepared(prepared: Prepared, observer: Observer | None = None) -> Episod
     clock: list[float] = []
     try:
         episode = Episode(prepared)
-        failure = drive(episode, builtin_controller(episode), obs, clock)
+        failure = drive(episode, builtin_controller(episode, obs), obs, clock)
     except Interrupted as exc:
         interrupted = str(exc)
     except Exception as exc:  # the layers' typed errors and bugs: record them rather than lose the run

@@ -8,7 +8,8 @@ between its heel-to-toe markers).
 Every case (:data:`CASES`) is walked with ``python -m experiments.walk`` twice per seed: as
 ``today`` (the preset with the case's own overrides, the default controller) and as
 ``heel_toe`` (plus the case's heel-to-toe overrides, :data:`HEEL_TOE`, and the lateral footholds
-replanned from the measured state, ``--lateral-replan 1``). A run *meets every target* as in the
+replanned from the measured state, ``--lateral-replan 1``, and the CoM corrected by the dynamic
+filter, ``--dynamic-filter 2``: :mod:`controllers.dynamic_filter`). A run *meets every target* as in the
 report (:func:`experiments.report.meets_targets`: no fall, every step, no QP failure, no slip
 event, CoM error rms <= 30 mm, landing error max <= 20 mm, friction margin p05 >= 0.15).
 Re-running reuses every run whose configuration hash is unchanged. Presets without a random
@@ -50,6 +51,10 @@ from planner.errors import PlannerError
 BEGIN = "<!-- heel_toe:begin -->"
 END = "<!-- heel_toe:end -->"
 LATERAL_REPLAN = 1.0  # the heel-to-toe runs' controller.lateral_replan (controllers.step_adjust)
+# the heel-to-toe runs' controller.dynamic_filter (controllers.dynamic_filter): IK passes along the
+# CoM corrected for the whole body's angular momentum (on a rolling sole the CoP has no room to
+# absorb it); 2: the whole body's ZMP within 4 mm (rms) of the pivot on `inclined`, 16 mm after 1
+DYNAMIC_FILTER = 2
 HEEL_TOE = (
     ("reach.rolling", "true"),
     ("com_surface", '"reach"'),
@@ -150,7 +155,11 @@ class Run:
 
     def config(self, root: Path) -> WalkConfig:
         """The walk this run is."""
-        controller = WBCConfig(lateral_replan=LATERAL_REPLAN) if self.gait == "heel_toe" else WBCConfig()
+        controller = (
+            WBCConfig(lateral_replan=LATERAL_REPLAN, dynamic_filter=DYNAMIC_FILTER)
+            if self.gait == "heel_toe"
+            else WBCConfig()
+        )
         episode = EpisodeConfig(
             preset=self.case.preset, seed=self.seed, overrides=self.overrides(), controller=controller
         )
@@ -161,7 +170,7 @@ class Run:
         args = ["--preset", self.case.preset, "--seed", str(self.seed)]
         args += [f"--set={k}={v}" for k, v in self.overrides().items()]
         if self.gait == "heel_toe":
-            args += ["--lateral-replan", f"{LATERAL_REPLAN:g}"]
+            args += ["--lateral-replan", f"{LATERAL_REPLAN:g}", "--dynamic-filter", str(DYNAMIC_FILTER)]
         return walk_command([*args, "--out", str(root / self.name), "--no-progress", "--force"])
 
 
@@ -258,7 +267,8 @@ def write_doc(doc: Path, root: Path, cases: Sequence[Case], seeds: int, command:
         "",
         "`today`: the preset as the planner builds it today, the default controller. `heel_toe`: plus "
         + ", ".join(f"`{k}={v}`" for k, v in HEEL_TOE)
-        + f" and the case's own extras, and `--lateral-replan {LATERAL_REPLAN:g}`.",
+        + f" and the case's own extras, `--lateral-replan {LATERAL_REPLAN:g}` and `--dynamic-filter {DYNAMIC_FILTER}`"
+        " (the CoM corrected so that the whole body's ZMP is on the plan's pivot, `controllers.dynamic_filter`).",
         "",
         *rows,
         "",

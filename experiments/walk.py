@@ -47,6 +47,7 @@ from typing import Any
 import mujoco
 
 import planner
+from controllers.dynamic_filter import MAX_PASSES
 from controllers.wbc import MAX_REPLAN_GAIN, WBCConfig
 from experiments.config import TAIL, EpisodeConfig, Resolved, WalkConfig
 from experiments.episode import EpisodeResult, Observer, Prepared, mujoco_options, prepare, run_prepared
@@ -317,6 +318,14 @@ def build_parser() -> argparse.ArgumentParser:
         "relaxed) instead of holding the last torques",
     )
     p.add_argument(
+        "--dynamic-filter",
+        type=int,
+        default=0,
+        metavar="PASSES",
+        help="correct the plan's CoM so that the whole body's ZMP, not the point mass's, is on the plan's pivot "
+        f"(controllers.dynamic_filter), with PASSES IK passes along it: 0 off, at most {MAX_PASSES}",
+    )
+    p.add_argument(
         "--corner-sensing",
         action="store_true",
         help="in double support, push a flat stance foot only on the sole corners that touch (their contact "
@@ -402,13 +411,14 @@ def summary(metrics: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
-CONTROLLER_FLAGS = ("lateral_replan", "sagittal_replan", "retime", "qp_fallback", "corner_sensing")
+CONTROLLER_FLAGS = ("lateral_replan", "sagittal_replan", "retime", "qp_fallback", "corner_sensing", "dynamic_filter")
 """The whole-body controller settings ``walk`` has an option for (``--lateral-replan`` ...)."""
 
 
 def controller_from_args(args: argparse.Namespace) -> WBCConfig:
     """The whole-body controller's settings of parsed arguments (the defaults but ``--lateral-replan``,
-    ``--sagittal-replan``, ``--retime``, ``--qp-fallback`` and ``--corner-sensing``).
+    ``--sagittal-replan``, ``--retime``, ``--qp-fallback``, ``--corner-sensing`` and
+    ``--dynamic-filter``).
 
     Raises:
         experiments.errors.ConfigError: a gain out of range, or options that exclude each other
@@ -421,6 +431,7 @@ def controller_from_args(args: argparse.Namespace) -> WBCConfig:
             retime=float(getattr(args, "retime", 0.0)),
             qp_fallback=int(getattr(args, "qp_fallback", False)),
             corner_sensing=int(getattr(args, "corner_sensing", False)),
+            dynamic_filter=int(getattr(args, "dynamic_filter", 0)),
         )
     except ValueError as exc:
         message = str(exc)

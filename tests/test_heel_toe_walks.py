@@ -47,7 +47,9 @@ def test_every_heel_to_toe_run_is_its_own_command_line() -> None:
     assert sum(r.case.name == "mocap_board" for r in runs) == 2  # no random terrain: one seed
     run = heel_toe.Run(heel_toe.CASE_NAMES["flat_0.7"], "heel_toe", 0)
     config = run.config(Path("/tmp/x"))
-    assert config.episode.controller == WBCConfig(lateral_replan=heel_toe.LATERAL_REPLAN)
+    assert config.episode.controller == WBCConfig(
+        lateral_replan=heel_toe.LATERAL_REPLAN, dynamic_filter=heel_toe.DYNAMIC_FILTER
+    )
     expected = {**dict(heel_toe.HEEL_TOE), "start.duration": "0.4"}  # the case's own extra wins
     assert expected.items() <= config.episode.overrides.items()
     args = build_parser().parse_args(list(run.command(Path("/tmp/x"))[3:]))
