@@ -10,7 +10,10 @@ The swing lasts T from lift-off at t0. With tau = (t - t0) / T:
 * vertically it rises from the lift-off height to an apex height A over the first half with the
   same profile, and descends to the landing height over the second half (C2 at the apex); onto a
   lower board the apex is at the share ``down_apex_share`` of the swing instead of a half (the
-  foot stays high while the stance heel is down, then descends faster). With a
+  foot stays high while the stance heel is down, then descends faster), or nearer a half where a
+  higher board in between would make that apex higher than a half-way one (a late apex rises
+  slowly past it: 0.67 m above lift-off over a 0.19 m board at 0.65 with ``lift_fraction`` 0,
+  the swing knee then at its flexion limit, :func:`plan_swing`). With a
   touchdown speed v > 0 (``swing.touchdown_speed``; the paper's Fig. 5 lands at rest, v = 0) the
   descent is the quintic with z = A, z' = z'' = 0 at the apex and z = landing height, z' = -v,
   z'' = 0 at the planned landing: with sigma = (tau - a_z) / (1 - a_z) and h = (1 - a_z) T, a_z
@@ -172,13 +175,47 @@ def plan_swing(
     terrain: Terrain,
     settings: SwingSpec,
 ) -> Swing:
-    """Choose the swing's apex height for the clearance rule of the module docstring.
+    """Choose the swing's apex height for the clearance rule of the module docstring, and onto a
+    lower board its apex share: ``down_apex_share``, or, where an obstacle in between makes that
+    apex higher than a half-way one (a late apex rises more slowly past the obstacle), the latest
+    of :data:`DOWN_SHARES` shares between it and 1/2 whose apex is within
+    :data:`APEX_TOLERANCE` of the half-way apex.
 
     Raises:
         SwingError: an obstacle lies under the sole at lift-off or touchdown.
     """
+    if p1[2] < p0[2] and settings.down_apex_share != 0.5:  # noqa: PLR2004
+        half = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, 0.5)
+        for share in np.linspace(settings.down_apex_share, 0.5, DOWN_SHARES).tolist():
+            apex = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, share)
+            if apex <= half + APEX_TOLERANCE:
+                break
+        else:
+            share, apex = 0.5, half
+    else:
+        share = 0.5
+        apex = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, share)
+    ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1)
+    return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share)
+
+
+DOWN_SHARES = 6  # apex shares tried onto a lower board, from down_apex_share to 1/2
+APEX_TOLERANCE = 0.005  # m a later apex may rise above the half-way one
+
+
+def _apex(
+    p0: FloatArray,
+    q0: FloatArray,
+    p1: FloatArray,
+    q1: FloatArray,
+    t0: float,
+    t1: float,
+    terrain: Terrain,
+    settings: SwingSpec,
+    share: float,
+) -> float:
+    """The least apex height with its apex at ``share`` of the swing (module docstring)."""
     apex = max(p0[2], p1[2]) + settings.clearance
-    share = settings.down_apex_share if p1[2] < p0[2] else 0.5
     trial = Swing(tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1, apex, settings.lift_fraction, 0.0, share)
     t = np.linspace(t0, t1, _CHECK_POINTS)
     s, _, _ = trial._horizontal(t)
@@ -208,5 +245,4 @@ def plan_swing(
     ok = np.isfinite(obstacle) & (frac > 0.0)
     if np.any(ok):
         apex = max(apex, float(np.max(z_from[ok] + (need[ok] - z_from[ok]) / frac[ok])))
-    ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1)
-    return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share)
+    return apex
