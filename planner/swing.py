@@ -10,10 +10,11 @@ The swing lasts T from lift-off at t0. With tau = (t - t0) / T:
 * vertically it rises from the lift-off height to an apex height A over the first half with the
   same profile, and descends to the landing height over the second half (C2 at the apex); onto a
   lower board the apex is at the share ``down_apex_share`` of the swing instead of a half (the
-  foot stays high while the stance heel is down, then descends faster), or nearer a half where a
-  higher board in between would make that apex higher than a half-way one (a late apex rises
-  slowly past it: 0.67 m above lift-off over a 0.19 m board at 0.65 with ``lift_fraction`` 0,
-  the swing knee then at its flexion limit, :func:`plan_swing`). With a
+  foot stays high while the stance heel is down, then descends faster); where a higher board in
+  between would make so late an apex higher (a late apex rises slowly past it: 0.67 m above
+  lift-off over a 0.19 m board at 0.65 with ``lift_fraction`` 0, the swing knee then at its
+  flexion limit), the rise ends earlier and the foot holds its apex height until the descent
+  starts at that share (:func:`plan_swing`; C2 at both ends of the hold). With a
   touchdown speed v > 0 (``swing.touchdown_speed``; the paper's Fig. 5 lands at rest, v = 0) the
   descent is the quintic with z = A, z' = z'' = 0 at the apex and z = landing height, z' = -v,
   z'' = 0 at the planned landing: with sigma = (tau - a_z) / (1 - a_z) and h = (1 - a_z) T, a_z
@@ -93,12 +94,23 @@ class Swing:
     lift_fraction: float
     touchdown_speed: float = 0.0
     apex_share: float = 0.5
+    descent_share: float | None = None
+
+    @property
+    def descent_start(self) -> float:
+        """The share of the swing at which the descent begins (``descent_share``; the apex's when
+        ``None``): the foot stays at its apex height from ``apex_share`` until then.
+        """
+        return self.apex_share if self.descent_share is None else self.descent_share
 
     def _shares(self, tau: FloatArray) -> tuple[NDArray[np.bool_], FloatArray, FloatArray]:
-        """(rising, rise/descent profile argument, its time span per unit) at shares ``tau``."""
-        a = self.apex_share
-        up = tau <= a
-        return up, np.where(up, tau / a, (1.0 - tau) / (1.0 - a)), np.where(up, a, 1.0 - a)
+        """(not yet descending, rise/descent profile argument, its time span per unit) at shares
+        ``tau``; on the apex plateau the rise's argument is held at 1.
+        """
+        a, f = self.apex_share, self.descent_start
+        up = tau <= f
+        arg = np.where(up, np.minimum(tau / a, 1.0), (1.0 - tau) / (1.0 - f))
+        return up, arg, np.where(up, a, 1.0 - f)
 
     def _horizontal(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         return horizontal_profile(t, self.t0, self.t1, self.lift_fraction)
@@ -115,7 +127,7 @@ class Swing:
         ddz = rise * dds / h**2
         v = self.touchdown_speed
         if v > 0.0:  # the descent's touchdown-speed term (module docstring), zero at the apex
-            a = self.apex_share
+            a = self.descent_start
             sig = np.where(up, 0.0, (tau - a) / (1.0 - a))
             z = z + v * h * sig**3 * (1.0 - sig) * (4.0 - 3.0 * sig)
             dz = dz + v * sig**2 * (12.0 - 28.0 * sig + 15.0 * sig**2)
@@ -175,28 +187,27 @@ def plan_swing(
     terrain: Terrain,
     settings: SwingSpec,
 ) -> Swing:
-    """Choose the swing's apex height for the clearance rule of the module docstring, and onto a
-    lower board its apex share: ``down_apex_share``, or, where an obstacle in between makes that
-    apex higher than a half-way one (a late apex rises more slowly past the obstacle), the latest
-    of :data:`DOWN_SHARES` shares between it and 1/2 whose apex is within
-    :data:`APEX_TOLERANCE` of the half-way apex.
+    """Choose the swing's apex height for the clearance rule of the module docstring; onto a
+    lower board (with ``down_apex_share`` not 1/2) the descent starts at ``down_apex_share`` and
+    the rise ends at the latest of :data:`DOWN_SHARES` shares from there down to 1/2 whose apex
+    is within :data:`APEX_TOLERANCE` of the one a rise by 1/2 needs (the foot then holds its apex
+    height until the descent).
 
     Raises:
         SwingError: an obstacle lies under the sole at lift-off or touchdown.
     """
-    if p1[2] < p0[2] and settings.down_apex_share != 0.5:  # noqa: PLR2004
-        half = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, 0.5)
-        for share in np.linspace(settings.down_apex_share, 0.5, DOWN_SHARES).tolist():
-            apex = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, share)
-            if apex <= half + APEX_TOLERANCE:
+    down = settings.down_apex_share
+    if p1[2] < p0[2] and down != 0.5:  # noqa: PLR2004
+        fastest = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, 0.5, down)
+        for share in np.linspace(down, 0.5, DOWN_SHARES).tolist():
+            apex = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, share, down)
+            if apex <= fastest + APEX_TOLERANCE:  # the last share, 1/2, is the fastest rise itself
                 break
-        else:
-            share, apex = 0.5, half
-    else:
-        share = 0.5
-        apex = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, share)
+        ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1)
+        return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share, down)
+    apex = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, 0.5, 0.5)
     ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1)
-    return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share)
+    return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, 0.5)
 
 
 DOWN_SHARES = 6  # apex shares tried onto a lower board, from down_apex_share to 1/2
@@ -213,10 +224,14 @@ def _apex(
     terrain: Terrain,
     settings: SwingSpec,
     share: float,
+    descent: float,
 ) -> float:
-    """The least apex height with its apex at ``share`` of the swing (module docstring)."""
+    """The least apex height of a swing that reaches it at ``share`` of the swing and starts its
+    descent at ``descent`` (module docstring).
+    """
     apex = max(p0[2], p1[2]) + settings.clearance
-    trial = Swing(tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1, apex, settings.lift_fraction, 0.0, share)
+    ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1)
+    trial = Swing(*ends, apex, settings.lift_fraction, 0.0, share, descent)
     t = np.linspace(t0, t1, _CHECK_POINTS)
     s, _, _ = trial._horizontal(t)
     xy = p0[None, :2] + s[:, None] * (p1[:2] - p0[:2])[None, :]

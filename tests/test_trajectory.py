@@ -202,9 +202,7 @@ def test_the_down_apex_share_moves_only_swings_onto_lower_boards_and_keeps_their
     spec = build_preset("inclined", seed=0, overrides={"com_surface": '"fixed"', "reach.rolling": "false"})
     base = planner.plan(spec)
     late = planner.plan(dataclasses.replace(spec, swing=dataclasses.replace(spec.swing, down_apex_share=0.7)))
-    from planner.swing import APEX_TOLERANCE, _apex
-
-    moved = kept = 0
+    moved = 0
     for side in Side:
         f, g = base.trajectory.feet[side], late.trajectory.feet[side]
         np.testing.assert_array_equal(f.contact, g.contact)
@@ -214,16 +212,8 @@ def test_the_down_apex_share_moves_only_swings_onto_lower_boards_and_keeps_their
         for a, b in itertools.pairwise(lifts):
             span = (base.trajectory.t > a.lift_time) & (base.trajectory.t < b.land_time)
             down = b.position[2] < a.position[2]
-            if not down or not np.all(same[span]):
-                assert np.all(same[span]) != down  # only swings onto lower boards move
-                continue
-            # a swing onto a lower board that kept its half-way apex: a higher board in between
-            # would have raised the late apex above it (plan_swing)
-            i, j = np.searchsorted(base.trajectory.t, [a.lift_time, b.land_time])
-            ends = (f.position[i], f.quat[i], f.position[j], f.quat[j], a.lift_time, b.land_time, late.terrain)
-            kept += 1
-            assert _apex(*ends, late.spec.swing, 0.7) > _apex(*ends, late.spec.swing, 0.5) + APEX_TOLERANCE
-    assert moved > 0 and kept > 0
+            assert np.all(same[span]) != down  # exactly the swings onto lower boards move
+    assert moved > 0
     terrain = late.terrain
     for side in Side:
         g = late.trajectory.feet[side]
@@ -232,12 +222,13 @@ def test_the_down_apex_share_moves_only_swings_onto_lower_boards_and_keeps_their
         assert np.all(g.position[air, 2] >= ground - 1e-9)
 
 
-def test_a_late_apex_over_a_higher_board_in_between_moves_back_towards_mid_swing():
-    """A swing from a low board over a higher one onto a board between the two: an apex at 0.65 of
-    the swing rises so slowly past the higher board that it must be 0.2 m higher than a half-way
-    one (the swing knee at its flexion limit on ``inclined`` seed 4); ``plan_swing`` then takes the
-    latest share whose apex is within 5 mm of the half-way apex. Without the board in between the
-    share stays 0.65."""
+def test_a_late_descent_over_a_higher_board_in_between_rises_early_and_holds_its_apex():
+    """A swing from a low board over a higher one onto a board lower than the first: an apex at
+    0.65 of the swing rises so slowly past the higher board that it must be 0.2 m higher than one
+    reached by mid-swing (on ``inclined`` seed 4 the swing knee then hit its flexion limit);
+    ``plan_swing`` ends the rise earlier, at the latest share within 5 mm of the mid-swing rise's
+    apex, and holds the apex height until the descent starts at 0.65. Without the board in
+    between the apex stays at 0.65, no hold."""
     from planner.spec import SwingSpec
     from planner.swing import APEX_TOLERANCE, _apex, plan_swing
     from planner.terrain import Board, Terrain
@@ -247,21 +238,24 @@ def test_a_late_apex_over_a_higher_board_in_between_moves_back_towards_mid_swing
     terrain = Terrain(boards)
     settings = SwingSpec(lift_fraction=0.0, down_apex_share=0.65)
     p0, q0, p1 = np.array([0.0, -0.1, 0.20]), np.array([1.0, 0.0, 0.0, 0.0]), np.array([1.2, -0.1, 0.18])
-    args = (p0, q0, p1, q0, 0.0, 0.8, terrain)
-    half = _apex(*args, settings, 0.5)
-    late = _apex(*args, settings, 0.65)
-    assert late > half + 0.1  # the fixed late share's apex
-    swing = plan_swing(*args, settings)
-    assert 0.5 <= swing.apex_share < 0.65
-    assert swing.apex_height <= half + APEX_TOLERANCE
-    t = np.linspace(0.0, 0.8, 801)
+    args = (p0, q0, p1, q0, 0.0, 0.8, terrain, settings)
+    fastest = _apex(*args, 0.5, 0.65)
+    assert _apex(*args, 0.65, 0.65) > fastest + 0.1  # the late apex without a hold
+    swing = plan_swing(*args)
+    assert 0.5 <= swing.apex_share < 0.65 and swing.descent_start == 0.65
+    assert swing.apex_height <= fastest + APEX_TOLERANCE
+    t = np.linspace(0.0, 0.8, 8001)
     b = swing.evaluate(t)
+    hold = (t >= swing.apex_share * 0.8) & (t <= 0.65 * 0.8)
+    np.testing.assert_allclose(b["position"][hold, 2], swing.apex_height, atol=1e-12)
+    assert np.all(np.abs(b["velocity"][hold, 2]) < 1e-9)
+    dt = t[1] - t[0]  # C2 through the hold: the derivatives are the position's
+    np.testing.assert_allclose(np.gradient(b["position"][:, 2], dt)[1:-1], b["velocity"][1:-1, 2], atol=2e-4)
     air = (t > 0.0) & (t < 0.8)
     assert np.all(b["position"][air, 2] >= terrain.height(b["position"][air, 0], b["position"][air, 1]) - 1e-9)
-    # no board in between: the late share stays
-    plain = Terrain((lift, dataclasses.replace(land, x_min=0.3)))
-    free = plan_swing(p0, q0, p1, q0, 0.0, 0.8, plain, settings)
-    assert free.apex_share == 0.65
+    # no board in between: the apex at 0.65, no hold
+    free = plan_swing(p0, q0, p1, q0, 0.0, 0.8, Terrain((lift, dataclasses.replace(land, x_min=0.3))), settings)
+    assert free.apex_share == free.descent_start == 0.65
 
 
 def test_touchdown_speed_reaches_the_plan_and_zero_leaves_it_unchanged():
