@@ -15,27 +15,29 @@ rolling sole the CoP can only be on its edge (:mod:`planner.rolling`), so the QP
 instead: it fell 0.2 m/s behind the plan in the first 0.12 s of the first toe rocker.
 
 The correction Δc (x and y) puts the whole body's ZMP back on the pivot, to first order (the
-linear inverted pendulum about the plan, ω² = (g + z̈) / (z - z_c), z_c the mean height of the
-soles in contact):
+linear inverted pendulum about the plan, ω² = (g + z̈) / (z - z_c), z_c the height of the
+single-contact step's foothold):
 
 .. math:: \Delta c - \frac{\Delta \ddot c}{\omega^2(t)} = -e(t), \qquad \Delta c(0) = \Delta c(T) = 0
 
 a boundary-value problem (the pendulum's unstable mode is solved backwards, its stable mode
 forwards, as preview control does over its horizon), discretised by central differences on the
-plan's grid: a tridiagonal system, solved in O(N). The plan starts and ends at rest, where e = 0
-and Δc decays as exp(-ω|t - t_e|) away from every source, so the ends hold. Δc̈ is taken from the
-equation itself, ω²(Δc + e) (it carries the angular momentum's demand sample by sample), Δċ by
-central differences of Δc. Heights, feet and footholds are the plan's.
+plan's grid: a tridiagonal system, solved in O(N). Δc decays as exp(-ω|t - t_e|) away from every
+source, so the ends are held at the cost of a correction that starts near them (with a 0.4 s
+start the first source is only about one time constant away). Δc̈ is taken from the equation
+itself, ω²(Δc + e) (it carries the angular momentum's demand sample by sample, spikes
+included: up to 2.5 m/s² added on a flat plan), Δċ by central differences of Δc. Heights, feet
+and footholds are the plan's.
 
 The IK then runs again along the corrected CoM, ``passes`` times, a fixed-point iteration: the
 angular momentum changes with the joint motion, so each pass corrects for the offset e of the last
-IK (the whole body's ZMP is then the pivot + e_new - e_used, and e_new - e_used is what is left,
-:class:`FilterReport`). These IK passes have the ``FILTER_*`` reach limits (the IK's own where
+IK (the whole body's ZMP is then the pivot + e_new - e_used, and e_new - e_used is the fixed
+point's residual, :class:`FilterReport`). These IK passes have the ``FILTER_*`` reach limits (the IK's own where
 looser): the first IK has checked the plan with the IK's own limits, the corrected CoM is the
 controller's choice, and the legs may miss it by millimetres where a joint is at its limit (the
 QP tracks the corrected CoM and the plan's soles; the IK gives it its posture and L*). Measured
-on ``inclined`` seed 2 (21 s plan): 74 mm (rms) of offset before, 16 mm left after one pass,
-4 mm after two; each pass costs about one IK (13-16 s there).
+on ``inclined`` seed 2 (21 s plan): 74 mm (rms) of offset before, a residual of 16 mm after one
+pass, 4 mm after two; each pass costs about one IK (13-16 s there).
 """
 
 from __future__ import annotations
@@ -70,10 +72,13 @@ class FilterReport:
 
     Attributes:
         passes: IK passes along a corrected CoM.
-        offset_rms, offset_max: how far the whole body's ZMP is from the plan's pivot, before
-            the first pass (e) and after the last (what its correction left), as
-            (before, after), each per axis (x, y), in [m].
+        offset_rms, offset_max: per axis (x, y), in [m], as (before, after): before, the offset
+            e of the plan's IK (how far its whole body's ZMP is from the pivot, in this module's
+            model); after, what the last pass's correction left of it in the same model,
+            e_new - e_used (the fixed point's residual; MuJoCo's inverse dynamics puts the
+            whole body's ZMP a few mm further off, ``tests/test_dynamic_filter.py``).
         correction_max: the largest |Δc| per axis (x, y), in [m].
+        ik_com_residual_max: the largest distance of the last IK's CoM from the corrected CoM, m.
         solve_time: wall time of the filter's IK passes and solves, in [s].
     """
 
@@ -81,6 +86,7 @@ class FilterReport:
     offset_rms: tuple[tuple[float, float], tuple[float, float]]
     offset_max: tuple[tuple[float, float], tuple[float, float]]
     correction_max: tuple[float, float]
+    ik_com_residual_max: float
     solve_time: float
 
     def to_json(self) -> dict[str, object]:
@@ -92,6 +98,7 @@ class FilterReport:
             "offset_max_before": list(self.offset_max[0]),
             "offset_max_after": list(self.offset_max[1]),
             "correction_max": list(self.correction_max),
+            "ik_com_residual_max": self.ik_com_residual_max,
             "solve_time": self.solve_time,
         }
 
@@ -108,15 +115,17 @@ def zmp_offset(model: mujoco.MjModel, plan: Plan, jt: JointTrajectory, robot: Ro
 
 
 def pendulum_rate(plan: Plan) -> FloatArray:
-    """ω² (N,) of the plan's CoM over the mean height of its soles in contact, in [1/s^2],
-    clipped to [MIN_OMEGA2, MAX_OMEGA2].
+    """ω² (N,) of the plan's CoM over the pivot of its single-contact step (the step's foothold
+    height between its transitions, as :mod:`controllers.step_adjust` takes it: a rolling sole's
+    centre rises, its edge stays on the foothold), in [1/s^2], clipped to [MIN_OMEGA2, MAX_OMEGA2].
     """
     tr = plan.trajectory
     assert tr is not None
-    z = np.stack([tr.feet[s].position[:, 2] for s in Side], axis=1)
-    on = np.stack([tr.feet[s].contact for s in Side], axis=1)
-    count = on.sum(axis=1)
-    z_c = np.where(count > 0, (z * on).sum(axis=1) / np.maximum(count, 1), z.min(axis=1))
+    n = len(tr.t)
+    bounds = [0, *(min(round(x.time / tr.dt), n) for x in plan.transitions), n]
+    z_c = np.empty(n)
+    for i, step in enumerate(plan.steps):
+        z_c[bounds[i] : bounds[i + 1]] = step.cop[2]
     height = np.maximum(tr.com[:, 2] - z_c, 1e-3)
     return np.clip((plan.spec.gravity + tr.com_acceleration[:, 2]) / height, MIN_OMEGA2, MAX_OMEGA2)
 
@@ -142,7 +151,8 @@ def correction(offset: FloatArray, omega2: FloatArray, dt: float) -> FloatArray:
 def corrected_plan(plan: Plan, delta: FloatArray, offset: FloatArray, omega2: FloatArray) -> Plan:
     """``plan`` with its CoM samples moved by ``delta`` (N, 2) in x and y, the velocity by central
     differences and the acceleration by ω² (Δc + e) (the filter's equation, with the ``offset`` e
-    it was solved for); footholds, feet and heights are the plan's.
+    it was solved for), both the plan's own at the first and last samples (it starts and ends at
+    rest); footholds, feet and heights are the plan's.
     """
     tr = plan.trajectory
     assert tr is not None
@@ -150,9 +160,9 @@ def corrected_plan(plan: Plan, delta: FloatArray, offset: FloatArray, omega2: Fl
     velocity = np.array(tr.com_velocity)
     acceleration = np.array(tr.com_acceleration)
     com[:, :2] += delta
-    if len(delta) > 1:
-        velocity[:, :2] += np.gradient(delta, tr.dt, axis=0)
-        inner = slice(1, -1)  # the boundary rows hold Δc = 0, not the equation
+    if len(delta) > 2:  # noqa: PLR2004
+        inner = slice(1, -1)  # the boundary rows hold Δc = 0 (and the plan's rest), not the equation
+        velocity[inner, :2] += (delta[2:] - delta[:-2]) / (2.0 * tr.dt)
         acceleration[inner, :2] += omega2[inner, None] * (delta[inner] + offset[inner])
     trajectory = replace(tr, com=frozen(com), com_velocity=frozen(velocity), com_acceleration=frozen(acceleration))
     return replace(plan, trajectory=trajectory)
@@ -181,7 +191,7 @@ def filter_plan(
         controllers.errors.UnreachablePlan: the corrected CoM out of the legs' reach beyond
             the ``FILTER_*`` limits.
     """
-    if isinstance(passes, bool) or not (1 <= passes <= MAX_PASSES):
+    if isinstance(passes, bool) or passes not in range(1, MAX_PASSES + 1):
         raise ValueError(f"dynamic filter passes must be in [1, {MAX_PASSES}], got {passes!r}")
     started = time.perf_counter()
     tr = plan.trajectory
@@ -195,8 +205,6 @@ def filter_plan(
     )
     offset = zmp_offset(model, plan, jt, robot)
     before = _stats(offset)
-    total = np.zeros((len(tr.t), 2))
-    current, residual = plan, offset
     for _ in range(passes):
         total = correction(offset, omega2, tr.dt)
         current = corrected_plan(plan, total, offset, omega2)
@@ -210,6 +218,7 @@ def filter_plan(
         offset_rms=(before[0], after[0]),
         offset_max=(before[1], after[1]),
         correction_max=(float(peak[0]), float(peak[1])),
+        ik_com_residual_max=float(np.max(jt.residuals.com)),
         solve_time=time.perf_counter() - started,
     )
     return current, jt, report

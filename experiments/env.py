@@ -28,7 +28,10 @@ controller that gives joint torques.
 * **Termination**: a fall (:func:`experiments.episode.fall`) ends the episode with discount 0;
   the plan's end plus the tail ends it with discount 1 (the time limit).
 * **Metrics**: :meth:`WalkTask.metrics` gives the same fixed metrics as ``run_episode`` (QP
-  statistics are NaN for a controller other than the built-in one).
+  statistics are NaN for a controller other than the built-in one). The observations, the reward
+  and the CoM error stay the planner's plan: with ``controller.dynamic_filter`` the built-in
+  policy tracks the CoM the filter corrected (:mod:`controllers.dynamic_filter`, at most a few
+  cm away), against which ``run_episode`` measures its CoM error instead.
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ The swing lasts T from lift-off at t0. With tau = (t - t0) / T:
   touchdown speed v > 0 (``swing.touchdown_speed``; the paper's Fig. 5 lands at rest, v = 0) the
   descent is the quintic with z = A, z' = z'' = 0 at the apex and z = landing height, z' = -v,
   z'' = 0 at the planned landing: with sigma = (tau - a_z) / (1 - a_z) and h = (1 - a_z) T, a_z
-  the apex's share (1/2 but onto a lower board),
+  the share at which the descent starts (the apex's, or the hold's end),
   z = A - (A - z1) s(sigma) + v h sigma^3 (1 - sigma)(4 - 3 sigma), never below the min-jerk
   descent, so a foot that meets ground higher than planned lands early by about height / v
   instead of the time a foot arriving at rest needs, and one that meets none keeps descending
@@ -29,8 +29,8 @@ The swing lasts T from lift-off at t0. With tau = (t - t0) / T:
 A is the least height such that the foot is at least ``clearance`` above both footholds at the
 apex, and at every moment at least ``clearance`` above every *obstacle* under the sole (a
 ``sole_length`` x ``sole_width`` rectangle centred on the foot point): terrain higher than the
-plane of the board the foot left (while it rises, the first half) or of the board it lands on
-(while it descends) -- a riser,
+plane of the board the foot left (while it rises), of the lower of the two boards' planes
+(while it holds its apex height) or of the board it lands on (while it descends) -- a riser,
 a higher board in between, a bump. Terrain at or below that plane is no obstacle, so the foot can
 leave and reach its footholds; an obstacle under the sole at lift-off or touchdown (a
 foothold too close to a riser) is an error. A is chosen on the min-jerk descent; the
@@ -55,6 +55,8 @@ FloatArray = NDArray[np.float64]
 _CHECK_POINTS = 61  # samples of tau used to choose the apex height
 _GRID = (7, 3)  # points along x and y of the sole rectangle checked for obstacles
 OBSTACLE_TOLERANCE = 1e-4  # m above the reference board plane that makes terrain an obstacle
+DOWN_SHARES = 6  # apex shares tried onto a lower board, from down_apex_share to 1/2
+APEX_TOLERANCE = 0.005  # m a later apex may rise above a mid-swing one
 
 
 def min_jerk(r: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
@@ -95,6 +97,12 @@ class Swing:
     touchdown_speed: float = 0.0
     apex_share: float = 0.5
     descent_share: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.descent_share is not None and not (self.apex_share <= self.descent_share < 1.0):
+            raise ValueError(
+                f"Swing.descent_share must be in [apex_share = {self.apex_share!r}, 1), got {self.descent_share!r}"
+            )
 
     @property
     def descent_start(self) -> float:
@@ -188,30 +196,26 @@ def plan_swing(
     settings: SwingSpec,
 ) -> Swing:
     """Choose the swing's apex height for the clearance rule of the module docstring; onto a
-    lower board (with ``down_apex_share`` not 1/2) the descent starts at ``down_apex_share`` and
+    lower board with ``down_apex_share`` above 1/2 the descent starts at ``down_apex_share`` and
     the rise ends at the latest of :data:`DOWN_SHARES` shares from there down to 1/2 whose apex
     is within :data:`APEX_TOLERANCE` of the one a rise by 1/2 needs (the foot then holds its apex
-    height until the descent).
+    height until the descent); a ``down_apex_share`` below 1/2 is the apex itself, no hold.
 
     Raises:
         SwingError: an obstacle lies under the sole at lift-off or touchdown.
     """
     down = settings.down_apex_share
-    if p1[2] < p0[2] and down != 0.5:  # noqa: PLR2004
+    ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1)
+    if p1[2] < p0[2] and down > 0.5:  # noqa: PLR2004
         fastest = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, 0.5, down)
         for share in np.linspace(down, 0.5, DOWN_SHARES).tolist():
             apex = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, share, down)
             if apex <= fastest + APEX_TOLERANCE:  # the last share, 1/2, is the fastest rise itself
                 break
-        ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1)
         return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share, down)
-    apex = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, 0.5, 0.5)
-    ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1)
-    return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, 0.5)
-
-
-DOWN_SHARES = 6  # apex shares tried onto a lower board, from down_apex_share to 1/2
-APEX_TOLERANCE = 0.005  # m a later apex may rise above the half-way one
+    share = down if p1[2] < p0[2] else 0.5  # an earlier apex onto a lower board needs no hold
+    apex = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, share, share)
+    return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share)
 
 
 def _apex(
@@ -243,7 +247,9 @@ def _apex(
     tau = (t - t0) / (t1 - t0)
     up, arg, _ = trial._shares(tau)
     ground = terrain.height(qx, qy)
-    ref = np.where(up[:, None], _plane(terrain, p0)(qx, qy), _plane(terrain, p1)(qx, qy))
+    lift_plane, land_plane = _plane(terrain, p0)(qx, qy), _plane(terrain, p1)(qx, qy)
+    holding = (up & (tau > share))[:, None]  # at the apex height, between the rise and the descent
+    ref = np.where(holding, np.minimum(lift_plane, land_plane), np.where(up[:, None], lift_plane, land_plane))
     obstacle = np.where(ground > ref + OBSTACLE_TOLERANCE, ground, -np.inf).max(axis=1)
     need = obstacle + settings.clearance
     frac, _, _ = min_jerk(arg)

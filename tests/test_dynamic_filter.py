@@ -3,6 +3,8 @@ ZMP brought back to the plan's pivot on a real plan and its IK."""
 
 from __future__ import annotations
 
+import copy
+
 import mujoco
 import numpy as np
 import pytest
@@ -63,17 +65,24 @@ def test_the_corrected_plan_moves_only_the_horizontal_com() -> None:
     assert out.footholds == plan.footholds
 
 
-def inverse_dynamics_zmp(model: mujoco.MjModel, jt: JointTrajectory, z_c: float) -> np.ndarray:
+def inverse_dynamics_zmp(model: mujoco.MjModel, jt: JointTrajectory, z_c: float, root: int) -> np.ndarray:
     """(N, 2): where on the plane z = z_c the wrench that MuJoCo's inverse dynamics needs at the
-    floating base (gravity and every body's inertia, mj_inverse) has no horizontal moment."""
-    data = mujoco.MjData(model)
+    floating base (gravity and every body's inertia, mj_inverse, contacts off so that the floor
+    takes none of it) has no horizontal moment."""
+    free = copy.deepcopy(model)
+    free.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONSTRAINT
+    joint = free.body_jntadr[root]
+    assert free.jnt_type[joint] == mujoco.mjtJoint.mjJNT_FREE
+    dof = free.jnt_dofadr[joint]
+    data = mujoco.MjData(free)
     out = np.empty((len(jt.t), 2))
     for k in range(len(jt.t)):
         data.qpos[:], data.qvel[:], data.qacc[:] = jt.q[k], jt.qd[k], jt.qdd[k]
-        mujoco.mj_inverse(model, data)
-        force = data.qfrc_inverse[:3]  # world frame, at the pelvis origin
-        torque = data.xmat[1].reshape(3, 3) @ data.qfrc_inverse[3:6]  # the free joint's: body frame
-        origin, h = data.xpos[1], data.xpos[1][2] - z_c
+        mujoco.mj_inverse(free, data)
+        force = data.qfrc_inverse[dof : dof + 3]  # world frame, at the root's origin
+        torque = data.xmat[root].reshape(3, 3) @ data.qfrc_inverse[dof + 3 : dof + 6]  # body frame
+        origin = data.xpos[root]
+        h = origin[2] - z_c
         out[k] = (origin[0] - (torque[1] + h * force[0]) / force[2], origin[1] + (torque[0] - h * force[1]) / force[2])
     return out
 
@@ -88,16 +97,16 @@ def test_the_filter_brings_the_whole_body_zmp_to_the_plans_pivot() -> None:
     single = tr.feet[Side.LEFT].contact ^ tr.feet[Side.RIGHT].contact  # the pivot is the stance sole's
 
     def rms_off_pivot(trajectory: JointTrajectory) -> np.ndarray:
-        off = (inverse_dynamics_zmp(model, trajectory, 0.0) - pivot)[single]
+        off = (inverse_dynamics_zmp(model, trajectory, 0.0, robot.root_body) - pivot)[single]
         return np.sqrt(np.mean(off**2, axis=0))
 
     filtered, jt2, report = filter_plan(model, plan, jt, 2, IKConfig(), jt.q[0], robot)
     before, after = rms_off_pivot(jt), rms_off_pivot(jt2)
     # measured by MuJoCo's inverse dynamics, independently of the filter's own model: the legs'
-    # angular momentum puts the ZMP 15 cm (rms) off the pivot in single support; filtered, 1 cm
+    # angular momentum puts the ZMP 15 cm (rms) off the pivot in single support; filtered, 6 mm
     assert before[0] > 0.1
-    assert after[0] < 0.15 * before[0]
-    assert after[1] < before[1]
+    assert after[0] < 0.1 * before[0]
+    assert after[1] < 0.2 * before[1]
     # the filter's own account agrees in kind: the offset it starts from and what it leaves
     for axis in (0, 1):
         assert report.offset_rms[1][axis] < 0.3 * report.offset_rms[0][axis]
