@@ -53,7 +53,8 @@ END = "<!-- heel_toe:end -->"
 LATERAL_REPLAN = 1.0  # the heel-to-toe runs' controller.lateral_replan (controllers.step_adjust)
 # the heel-to-toe runs' controller.dynamic_filter (controllers.dynamic_filter): IK passes along the
 # CoM corrected for the whole body's angular momentum (on a rolling sole the CoP has no room to
-# absorb it); 2: the whole body's ZMP within 4 mm (rms) of the pivot on `inclined`, 16 mm after 1
+# absorb it); 2: the fixed point's residual 4 mm (rms) on `inclined` seed 2, 16 mm after 1 (on a
+# flat plan MuJoCo's inverse dynamics puts the whole body's ZMP 6 mm from the pivot after 2)
 DYNAMIC_FILTER = 2
 HEEL_TOE = (
     ("reach.rolling", "true"),
