@@ -51,6 +51,7 @@ from numpy.typing import NDArray
 from scipy.linalg import solve_banded
 
 from controllers.ik import IKConfig, JointTrajectory, solve_plan
+from controllers.phases import pivot_heights
 from controllers.references import momenta_and_sole_rates
 from models.robot import RobotDescription
 from planner.plan import Plan, frozen
@@ -115,18 +116,13 @@ def zmp_offset(model: mujoco.MjModel, plan: Plan, jt: JointTrajectory, robot: Ro
 
 
 def pendulum_rate(plan: Plan) -> FloatArray:
-    """ω² (N,) of the plan's CoM over the pivot of its single-contact step (the step's foothold
-    height between its transitions, as :mod:`controllers.step_adjust` takes it: a rolling sole's
-    centre rises, its edge stays on the foothold), in [1/s^2], clipped to [MIN_OMEGA2, MAX_OMEGA2].
+    """ω² (N,) of the plan's CoM over the pivot of its single-contact step
+    (:func:`controllers.phases.pivot_heights`, as :mod:`controllers.step_adjust` takes it), in
+    [1/s^2], clipped to [MIN_OMEGA2, MAX_OMEGA2].
     """
     tr = plan.trajectory
     assert tr is not None
-    n = len(tr.t)
-    bounds = [0, *(min(round(x.time / tr.dt), n) for x in plan.transitions), n]
-    z_c = np.empty(n)
-    for i, step in enumerate(plan.steps):
-        z_c[bounds[i] : bounds[i + 1]] = step.cop[2]
-    height = np.maximum(tr.com[:, 2] - z_c, 1e-3)
+    height = np.maximum(tr.com[:, 2] - pivot_heights(plan), 1e-3)
     return np.clip((plan.spec.gravity + tr.com_acceleration[:, 2]) / height, MIN_OMEGA2, MAX_OMEGA2)
 
 

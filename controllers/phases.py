@@ -10,6 +10,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+from numpy.typing import NDArray
+
 from planner.plan import Foothold, Plan
 from planner.side import Side
 
@@ -17,6 +20,21 @@ from planner.side import Side
 def footholds_of(plan: Plan, side: Side) -> tuple[Foothold, ...]:
     """The footholds of one foot, in time order."""
     return tuple(sorted((f for f in plan.footholds if f.foot is side), key=lambda f: f.land_time))
+
+
+def pivot_heights(plan: Plan) -> NDArray[np.float64]:
+    """Per trajectory sample (N,), the height of the single-contact step's foothold (its CoP
+    height, where its pendulum pivots: a rolling sole's edge stays on it), step k from the
+    transition before it to the one after it, m.
+    """
+    tr = plan.trajectory
+    assert tr is not None
+    n = len(tr.t)
+    bounds = [0, *(min(round(x.time / tr.dt), n) for x in plan.transitions), n]
+    z = np.empty(n)
+    for i, step in enumerate(plan.steps):
+        z[bounds[i] : bounds[i + 1]] = step.cop[2]
+    return z
 
 
 def _lift(f: Foothold) -> float:

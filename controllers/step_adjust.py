@@ -68,7 +68,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from controllers.phases import footholds_of
+from controllers.phases import footholds_of, pivot_heights
 from controllers.schedule import FootPhase
 from planner.plan import Foothold, Plan
 from planner.side import Side
@@ -257,10 +257,7 @@ class StepAdjuster:
         n = len(tr.t)
         steps = plan.steps
         tau = [round(x.time / self.dt) for x in plan.transitions]
-        bounds = [0, *tau, n]
-        cop_z = np.empty(n)  # the single-contact step's foothold height at each sample
-        for i, step in enumerate(steps):
-            cop_z[min(bounds[i], n) : min(bounds[i + 1], n)] = step.cop[2]
+        cop_z = pivot_heights(plan)  # the single-contact step's foothold height at each sample
         self._w2 = np.maximum((plan.spec.gravity + tr.com_acceleration[:, 2]) / (tr.com[:, 2] - cop_z), MIN_OMEGA2)
         self._hold_of_step = {f.step: f for f in plan.footholds if f.step is not None}
         self._swings: dict[int, _Swing] = {}

@@ -59,6 +59,16 @@ DOWN_SHARES = 6  # apex shares tried onto a lower board, from down_apex_share to
 APEX_TOLERANCE = 0.005  # m a later apex may rise above a mid-swing one
 
 
+_Ends = tuple[
+    tuple[float, float, float],
+    tuple[float, float, float],
+    tuple[float, float, float, float],
+    tuple[float, float, float, float],
+    float,
+    float,
+]  # a swing's (p0, p1, q0, q1, t0, t1), as :class:`Swing` takes them
+
+
 def min_jerk(r: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
     """s, ds/dr, d2s/dr2 of the minimum-jerk profile 10 r^3 - 15 r^4 + 6 r^5, r clipped to [0, 1]."""
     r = np.clip(r, 0.0, 1.0)
@@ -205,37 +215,27 @@ def plan_swing(
         SwingError: an obstacle lies under the sole at lift-off or touchdown.
     """
     down = settings.down_apex_share
-    ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1)
+    ends: _Ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1)
     if p1[2] < p0[2] and down > 0.5:  # noqa: PLR2004
-        fastest = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, 0.5, down)
+        fastest = _apex(ends, terrain, settings, 0.5, down)
         for share in np.linspace(down, 0.5, DOWN_SHARES).tolist():
-            apex = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, share, down)
+            apex = _apex(ends, terrain, settings, share, down)
             if apex <= fastest + APEX_TOLERANCE:  # the last share, 1/2, is the fastest rise itself
                 break
         return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share, down)
     share = down if p1[2] < p0[2] else 0.5  # an earlier apex onto a lower board needs no hold
-    apex = _apex(p0, q0, p1, q1, t0, t1, terrain, settings, share, share)
+    apex = _apex(ends, terrain, settings, share, share)
     return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share)
 
 
-def _apex(
-    p0: FloatArray,
-    q0: FloatArray,
-    p1: FloatArray,
-    q1: FloatArray,
-    t0: float,
-    t1: float,
-    terrain: Terrain,
-    settings: SwingSpec,
-    share: float,
-    descent: float,
-) -> float:
-    """The least apex height of a swing that reaches it at ``share`` of the swing and starts its
-    descent at ``descent`` (module docstring).
+def _apex(ends: _Ends, terrain: Terrain, settings: SwingSpec, share: float, descent: float) -> float:
+    """The least apex height of the swing between ``ends`` that reaches it at ``share`` of the
+    swing and starts its descent at ``descent`` (module docstring).
     """
+    trial = Swing(*ends, 0.0, settings.lift_fraction, 0.0, share, descent)
+    p0, p1 = np.array(ends[0]), np.array(ends[1])
+    t0, t1 = ends[4], ends[5]
     apex = max(p0[2], p1[2]) + settings.clearance
-    ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q1), t0, t1)
-    trial = Swing(*ends, apex, settings.lift_fraction, 0.0, share, descent)
     t = np.linspace(t0, t1, _CHECK_POINTS)
     s, _, _ = trial._horizontal(t)
     xy = p0[None, :2] + s[:, None] * (p1[:2] - p0[:2])[None, :]

@@ -238,10 +238,10 @@ def test_a_late_descent_over_a_higher_board_in_between_rises_early_and_holds_its
     terrain = Terrain(boards)
     settings = SwingSpec(lift_fraction=0.0, down_apex_share=0.65)
     p0, q0, p1 = np.array([0.0, -0.1, 0.20]), np.array([1.0, 0.0, 0.0, 0.0]), np.array([1.2, -0.1, 0.18])
-    args = (p0, q0, p1, q0, 0.0, 0.8, terrain, settings)
-    fastest = _apex(*args, 0.5, 0.65)
-    assert _apex(*args, 0.65, 0.65) > fastest + 0.1  # the late apex without a hold
-    swing = plan_swing(*args)
+    ends = (tuple(p0), tuple(p1), tuple(q0), tuple(q0), 0.0, 0.8)
+    fastest = _apex(ends, terrain, settings, 0.5, 0.65)
+    assert _apex(ends, terrain, settings, 0.65, 0.65) > fastest + 0.1  # the late apex without a hold
+    swing = plan_swing(p0, q0, p1, q0, 0.0, 0.8, terrain, settings)
     assert 0.5 <= swing.apex_share < 0.65 and swing.descent_start == 0.65
     assert swing.apex_height <= fastest + APEX_TOLERANCE
     t = np.linspace(0.0, 0.8, 8001)
