@@ -505,7 +505,11 @@ class WholeBodyController:
       weight keeps the CoP inside the sole's diamond, a small one lets it use the whole sole),
       ``tangential_force`` ‖F_t‖², ``yaw_moment`` M_z², ``moment`` (M_x² + M_y²), plus
       ``unload`` · ramp on every variable of a stance foot within ``unload_time`` of its
-      lift-off (a smooth hand-over instead of a force step).
+      lift-off (a smooth hand-over instead of a force step), only while the other foot is in
+      stance: a foot that is the only support keeps its load until the other one lands, however
+      late (the clock unloaded it before: on ``inclined``'s rolled boards, where the gait has no
+      double support, a touchdown 20 ms late took the single support's vertical force from 840
+      to 370 N and the CoM dropped 0.09 m/s).
 
     Args:
         model: the biped (or a scene with it as body 1 onwards).
@@ -1014,7 +1018,7 @@ class WholeBodyController:
                 self._roll_rows(i, roll, data, r_force, tqd[rows_k], qd)
                 self._w[rows_k] = self._w_roll
                 b[rows_k] = self._swing_reference(i, phase, k, t, data, tqd[rows_k]) - jdot_qd
-                self._P[self._p_block[i]] = self._unloading(roll.cost, phase, t)
+                self._P[self._p_block[i]] = self._unloading(roll.cost, phase, t, phases[side.other].stance)
                 self._qvec[self._normals[i]] = np.where(roll.on, -2.0 * share * self._w_normal, 0.0)
                 continue
             rot6 = self._rot6[i]
@@ -1038,7 +1042,9 @@ class WholeBodyController:
                 up[nrm] = self._fn_hi if sub is None else np.where(sub.on, self._fn_hi, 0.0)
                 self._w[rows_k] = 0.0
                 b[rows_k] = 0.0
-                weights = self._unloading(self._contact_p if sub is None else sub.cost, phase, t)
+                weights = self._unloading(
+                    self._contact_p if sub is None else sub.cost, phase, t, phases[side.other].stance
+                )
                 pull = -share * self._w_normal
                 self._qvec[self._normals[i]] = pull if sub is None else pull * sub.pull
             else:
@@ -1065,13 +1071,13 @@ class WholeBodyController:
         self._P[:nv, :nv] = pqq
         self._qvec[:nv] = -(wt.T @ b)
 
-    def _unloading(self, weights: FloatArray, phase: FootPhase, t: float) -> FloatArray:
+    def _unloading(self, weights: FloatArray, phase: FootPhase, t: float, other_stance: bool) -> FloatArray:
         """A stance foot's contact cost block plus the ``unload`` ramp within ``unload_time`` of
-        its lift-off (class docstring).
+        its lift-off while the other foot (``other_stance``) is in stance (class docstring).
         """
         cfg = self.config
         lift = phase.foothold.lift_time
-        if lift is not None and cfg.unload_time > 0 and t > lift - cfg.unload_time:
+        if other_stance and lift is not None and cfg.unload_time > 0 and t > lift - cfg.unload_time:
             return weights + self._unload_p * min((t - lift + cfg.unload_time) / cfg.unload_time, 1.0)
         return weights
 

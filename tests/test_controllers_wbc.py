@@ -7,13 +7,16 @@ import numpy as np
 import pytest
 from _controllers_common import flat_model, walkable_plan, walkable_trajectory
 
+import planner
 from controllers.contacts import local_wrench_map, pyramid_matrix, shared_tangential_map, wrench_matrix
+from controllers.ik import solve_plan
 from controllers.policy import MODE_HOLD, MODE_OK, MODE_SAFE, FailurePolicy, FailurePolicyConfig, TickFailure
 from controllers.qp_backend import QPSettings, QPSolution, SparseQP
 from controllers.schedule import ContactSchedule, ScheduleConfig
 from controllers.tasks import jacobian_rate_product, orientation_error
 from controllers.wbc import TickResult, WBCConfig, WholeBodyController
 from models.robot import describe_robot
+from planner.presets import build_preset
 from planner.side import Side
 
 TORQUE_SLACK = 1e-6  # N m, the clip in WholeBodyController._torques
@@ -271,3 +274,42 @@ def test_the_soft_friction_pyramid_is_opt_in_and_validated() -> None:
     with pytest.raises(ValueError, match="friction_slack_weight"):
         WBCConfig(friction_hard=0.95, friction_slack_weight=0.0)
     assert WBCConfig().friction_hard == 0.0  # off by default: the hard pyramid at friction_safety
+
+
+def test_a_late_touchdown_leaves_the_only_stance_foot_its_load(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The unload ramp before a planned lift-off acts only while the other foot stands. Without
+    double support (the heel-to-toe gait's), a landing foot 10 ms late leaves the stance foot the
+    only support past its planned lift-off: its wrench is the one a controller without any unload
+    ramp chooses (the clock unloaded it before, by 37 N here; issue 11: on ``inclined`` a
+    touchdown 20 ms late took the single support from 840 to 370 N).
+    """
+    model = flat_model()
+    plan = planner.plan(build_preset("flat", overrides={"n_steps": "3", "double_support_fraction": "0"}))
+    traj = solve_plan(model, plan)
+    first = min((f for f in plan.footholds if f.lift_time is not None), key=lambda f: f.lift_time or 0.0)
+    side = first.foot  # swings first, and is sensed in the air past its landing
+    land = next(f for f in plan.footholds if f.foot is side and f.land_time > 0)
+    stance = next(f for f in plan.footholds if f.foot is side.other and f.land_time <= 0)
+    assert first.lift_time is not None and stance.lift_time == pytest.approx(land.land_time)
+
+    def late(config: WBCConfig) -> TickResult:
+        wbc = WholeBodyController(model, plan, traj, config)
+        sensed = wbc.sensor.corners
+
+        def airborne(d: mujoco.MjData) -> dict[Side, np.ndarray]:
+            out = dict(sensed(d))
+            out[side] = np.zeros_like(out[side])
+            return out
+
+        monkeypatch.setattr(wbc.sensor, "corners", airborne)
+        data = mujoco.MjData(model)
+        assert first.lift_time is not None
+        for time in (first.lift_time + 0.001, land.land_time + 0.01):  # the plan's state, the foot airborne
+            k = int(np.argmin(np.abs(traj.t - time)))
+            data.qpos[:], data.qvel[:], data.time = traj.q[k], traj.qd[k], time
+            result = wbc.compute(data)
+        assert result.qp.success and result.stance[side.other] and not result.stance[side]
+        return result
+
+    ramped, unramped = late(WBCConfig()), late(WBCConfig(unload_time=0.0))
+    np.testing.assert_allclose(ramped.forces[side.other], unramped.forces[side.other], atol=FORCE_TOL)
