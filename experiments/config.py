@@ -56,9 +56,11 @@ NOT_WALK_CODE = (
     "experiments/trials.py",
     "experiments/robustness.py",
     "experiments/env.py",
+    "experiments/heel_toe.py",
 )
 # the report's tables, the run matrix, the benchmark, the exit messages, the sweep's grid and
-# summary and the dm_env face do not change a walk (the hash covers the resolved episode itself)
+# summary, the dm_env face and the heel-to-toe matrix do not change a walk (the hash covers the
+# resolved episode itself: a case's overrides and controller flags are in it)
 _REPO = Path(__file__).resolve().parent.parent
 BODY_ROUNDING = 6  # decimals (1 um) of the robot's dimensions handed to the presets (the MJCF's
 # precision is 0.1 mm; rounding makes models/biped exactly planner.body.REFERENCE_BODY)
