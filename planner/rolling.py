@@ -211,7 +211,11 @@ def _fit(
     """``template`` (its pitch's sign kept) with its ``moving`` time (``t_start`` or ``t_end``) at
     the first of ``times`` whose least covering pitch (:func:`_peak`, capped) covers ``need`` at the
     samples ``t``; when none does, the first candidate's pitch with that time at ``bound``;
-    ``None`` when nothing is needed.
+    ``None`` when nothing is needed. A strike's end shapes only its fall after touchdown
+    (``t_peak``), so a strike is fitted to the need from touchdown on: a need beyond the cap in
+    the air (a landing leg reaching for its foothold) is left uncovered by every end alike, and
+    the bound's end held ``inclined``'s stop foot on its heel edge to the end of the plan, the
+    plan's ZMP then up to 21 mm outside the support.
     """
     sign = math.copysign(1.0, template.pitch)
 
@@ -220,13 +224,14 @@ def _fit(
             return replace(template, pitch=sign * pitch, t_start=time)
         return replace(template, pitch=sign * pitch, t_end=time)
 
+    judged = t >= template.t_peak if moving == "t_end" else np.ones(len(t), dtype=bool)
     fallback: Roll | None = None
     for time in times.tolist():
         shape = np.abs(at(time, 1.0).profile(t)[0])
         peak = _peak(need, shape, cap)
         if peak <= 0:
             return None
-        if np.all(peak * shape >= need - _TINY):
+        if np.all(peak * shape[judged] >= need[judged] - _TINY):
             return at(time, peak)
         fallback = fallback or at(bound, peak)
     return fallback

@@ -290,3 +290,29 @@ def test_without_rockers_a_small_strike_cap_is_still_valid_and_the_new_fields_ar
         spec_from_dict({**base, "reach": {**base["reach"], "strike_max_deg": 8.0, "rockers": True}})
     with pytest.raises(SpecError, match=r"reach\.surface_fit"):
         spec_from_dict({**base, "com_surface": "fixed", "reach": {**base["reach"], "surface_fit": "band"}})
+
+
+def test_a_strike_whose_need_no_pitch_covers_ends_as_early_as_the_rest_allows():
+    """A landing leg that needs more than the strike cap in the air (before touchdown) leaves
+    that need uncovered whatever the strike's end; the strike then ends at the first end that
+    covers the rest, not at the window's bound (it held ``inclined``'s stop foot on its heel edge
+    to the end of the plan, the plan's ZMP up to 21 mm outside the support).
+    """
+    from planner.plan import Foothold
+    from planner.rolling import Roll, _fit
+
+    cap = np.radians(15.0)
+    land, bound = 1.0, 3.0
+    t = np.linspace(0.8, bound, 2201)
+    need = np.where(
+        t < land, np.radians(20.0) * (t - 0.8) / 0.2, np.radians(12.0) * np.clip(1.0 - (t - land) / 0.3, 0, 1)
+    )
+    hold = Foothold(Side.LEFT, (0.0, 0.1, 0.0), (1.0, 0.0, 0.0, 0.0), land, None, None)
+    template = Roll(Side.LEFT, "strike", -0.12, -1.0, 0.8, land, bound, hold)
+    ends = np.linspace(land + 0.3, bound, 12)
+    strike = _fit(need, t, cap, ends, bound, template, "t_end")
+    assert strike is not None and strike.pitch == pytest.approx(-cap)
+    after = t >= land
+    pitch = np.abs(strike.profile(t)[0])
+    assert np.all(pitch[after] >= need[after] - 1e-9)  # what can be covered is
+    assert strike.t_end < 1.6  # and the foot is flat long before the bound
