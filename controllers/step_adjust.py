@@ -39,8 +39,12 @@ that apex; ė vanishes there when
 (Δ_0 = e_s + ė_s / (ω tanh ωT) for a constant ω). The new foot's ankle absorbs up to d of it
 (a CoP held d off the foothold acts as a foothold moved by d), so the foothold moves only by the
 rest: O_j = L_{j-1} + gain · sign(Δ_0) max(|Δ_0| - d, 0), bounded by ``max_shift`` and by the
-spec's step-width range from where the stance foot really is, and so that the swinging sole passes
-the stance sole with ``foot_gap`` between them: the swing's lateral and horizontal profiles are the
+spec's step-width range from where the stance foot really is, by the sole's width plus ``foot_gap``
+(the landing sole clear of the stance sole: measured on the pushed ``flat`` walk of
+``tests/test_step_adjust.py``, a landing width of 0.095 m put the right sole on the left one's
+edge, 7.7 mm high and 24 mm short, with the contact solref of ``models/biped`` 1.2.0), and so that
+the swinging sole passes the stance sole with ``foot_gap`` between them: the swing's lateral and
+horizontal profiles are the
 same min-jerk s(t), so it passes the stance foot (s = 1/2) half-way between its lift-off and
 landing widths, and that mean must be at least the sole's width plus the gap (the legs do not
 cross). It is recomputed every ``period``
@@ -467,14 +471,16 @@ class StepAdjuster:
         )
 
     def _lateral_bounds(self, sw: _Swing, new: float, stance_y: float) -> tuple[float, bool]:
-        """The lateral offset ``new`` within the step-width range from the stance foot and the
-        legs-uncrossed rule (module docstring); and whether it was bounded.
+        """The lateral offset ``new`` within the step-width range from the stance foot, the soles'
+        width plus the gap and the legs-uncrossed rule (module docstring); and whether it was
+        bounded.
         """
         w_min, w_max = self.width_range
         previous = self._previous[id(sw.hold)]
         lift_y = previous.position[1] + self._landed.get(id(previous), 0.0)
-        # the swing passes the stance foot half-way between its lift-off and landing widths
-        w_min = max(w_min, 2.0 * self.passing_width - sw.hold.foot.sign * (lift_y - stance_y))
+        # the soles do not touch at landing, and the swing passes the stance foot half-way between
+        # its lift-off and landing widths
+        w_min = max(w_min, self.passing_width, 2.0 * self.passing_width - sw.hold.foot.sign * (lift_y - stance_y))
         hold = sw.hold
         width = hold.foot.sign * (hold.position[1] + new - stance_y)
         if w_min <= width <= w_max:

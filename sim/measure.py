@@ -37,15 +37,21 @@ Definitions (world frame W, forces that the terrain applies to the foot):
   than the skid window is a slip; the measured skids last 6 ms.
 
 Creep (soft contacts never stick exactly), measured by ``python -m sim creep`` on every preset
-with mujoco 4.0.1 and the biped's contact options (elliptic cones, impratio 10, solref 0.004):
+with mujoco 4.0.1 and the biped's contact options (elliptic cones, impratio 10, solref 0.002):
 
-- a 35 kg rigid sole at rest on each preset's first foothold (10 deg tilts): 4.5-9.0 um/s;
+- a 35 kg rigid sole at rest on each preset's first foothold (10 deg tilts): 4.5 um/s;
 - the standing robot in each preset's default start stance under the joint PD hold of
-  :mod:`sim.hold`: 0.10 mm/s on the tilted presets (at most 0.12 mm/s in the first 0.5 s),
-  0.16-0.21 mm slid in 2 s; nothing measurable on flat ground.
+  :mod:`sim.hold`: 0.052 mm/s on the tilted presets (at most 0.067 mm/s in the first 0.5 s),
+  0.10 mm slid in 2 s; nothing measurable on flat ground (solref 0.004: 0.10 mm/s, 0.16-0.21 mm).
+- a rolling sole (a toe-off) creeps faster: MuJoCo's contact rows ask J qacc = -b J qvel with
+  b = 2 / (solimp dmax * solref timeconst) and no J_dot qvel term, so a contact point whose
+  bias acceleration J_dot qvel is a (tangential) settles at the slip speed a / b. Measured on
+  ``heel_toe`` ``inclined_level`` seed 4's first toe-off (the toe spheres at 330-380 N each,
+  pitching at 6.2 rad/s): a = 5 m/s^2, 8.5-11.0 mm/s at solref 0.004 and 4.3-4.4 mm/s at 0.002
+  (``impratio`` 100 or ``noslip_iterations`` 3 left it at 10 mm/s). See ``models/biped/README.md``.
 
 The default slip-event threshold, 1 cm/s for 20 ms of loaded stance (with lipm's 15 N load
-threshold, a common choice in walking-controller logs), is 80x the largest creep.
+threshold, a common choice in walking-controller logs), is 150x the largest standing creep.
 
 Cost (``python -m sim bench``, 2 vCPU): 70-75 us median per :meth:`Meter.sample` (p99 140-220 us)
 with 13-16 contacts, against 26-28 us per ``mj_step`` on the same heightfield scenes. Numpy

@@ -36,11 +36,11 @@ penetration); contacts: the most seen at once for the sole (MuJoCo keeps 50 per 
 ========  ==================  ============  ===========  ===============
 cell [m]  settle error [mm]   max contacts  creep [um/s]  mj_step [us]
 ========  ==================  ============  ===========  ===============
-0.010     -0.0022             24            4.5           19.0
-0.020     -0.0043             8             9.0           12.5
-0.025     -0.0043             16            9.0           11.9
-0.050     -0.0043             8             9.0           10.7
-0.100     -0.0044             4             9.0           8.8
+0.010     -0.0011             4             4.5           21.3
+0.020     -0.0011             4             4.5           13.9
+0.025     -0.0011             4             4.5           12.5
+0.050     -0.0011             4             4.5           9.7
+0.100     -0.0011             4             4.5           8.8
 ========  ==================  ============  ===========  ===============
 
 Sphere feet never approach the contact cap (box feet do below 2 cm), so every size settles within
@@ -48,8 +48,8 @@ Sphere feet never approach the contact cap (box feet do below 2 cm), so every si
 on every preset, more than a cell from board edges). The choice is made by the risers, which are
 one-cell ramps that footholds must keep half a sole plus a cell away from: 0.025 m keeps the
 ramps short (a 0.2 m riser becomes an 83 deg ramp), puts the presets' board edges (multiples of
-0.025 m) on grid lines, costs under 12 us per step, and keeps the 25-step ``inclined`` grid at
-161 x 737 vertices. Finer cells multiply contacts (24 per sole at 1 cm) and step time.
+0.025 m) on grid lines, costs about 12.5 us per step, and keeps the 25-step ``inclined`` grid at
+161 x 737 vertices. Finer cells cost step time (21 us at 1 cm).
 """
 
 from __future__ import annotations

@@ -316,3 +316,43 @@ def test_a_strike_whose_need_no_pitch_covers_ends_as_early_as_the_rest_allows():
     pitch = np.abs(strike.profile(t)[0])
     assert np.all(pitch[after] >= need[after] - 1e-9)  # what can be covered is
     assert strike.t_end < 1.6  # and the foot is flat long before the bound
+
+
+def test_the_qp_weighs_the_com_more_while_the_only_stance_foot_rolls_on_an_edge():
+    """In single support on a heel or toe rocker the QP's CoM task has ``WBCWeights.com_rolling``
+    (an edge has no CoP room), on a flat sole ``com``, in double support ``com_double_support``;
+    walked in MuJoCo over the first 2 s of the rockers plan."""
+    import mujoco
+
+    from controllers.ik import solve_plan
+    from controllers.wbc import WholeBodyController
+    from models.robot import DEFAULT_ROBOT
+
+    p = _plan(**{"reach.rockers": "true"})
+    tr = p.trajectory
+    assert tr is not None
+    model = mujoco.MjModel.from_xml_path(str(DEFAULT_ROBOT / "scene.xml"))
+    jt = solve_plan(model, p)
+    data = mujoco.MjData(model)
+    data.qpos[:] = jt.q[0]
+    mujoco.mj_forward(model, data)
+    wbc = WholeBodyController(model, p, jt)
+    seen: dict[str, set[float]] = {"edge": set(), "flat": set(), "double": set()}
+    for _ in range(int(2.0 / model.opt.timestep)):
+        result = wbc.compute(data)
+        k = wbc.ref.index(data.time)
+        stance = [s for s in (Side.LEFT, Side.RIGHT) if result.stance[s]]
+        if len(stance) == 2:
+            key = "double"
+        elif len(stance) == 1:
+            mode = tr.feet[stance[0]].mode[k]
+            key = "edge" if mode in (ContactMode.TOE, ContactMode.HEEL) else "flat"
+        else:
+            key = ""
+        if key:
+            seen[key].update(float(w) for w in wbc._w[0:3])
+        data.ctrl[:] = result.torque
+        mujoco.mj_step(model, data)
+    w = wbc.weights
+    assert w.com_rolling > w.com
+    assert seen == {"edge": {w.com_rolling}, "flat": {w.com}, "double": {w.com_double_support}}

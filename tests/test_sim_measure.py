@@ -127,8 +127,15 @@ def test_a_sliding_sole_is_a_slip_event_and_its_slip_distance_is_how_far_it_slid
     for _ in range(300):
         mujoco.mj_step(model, data)
         m = meter.sample(data)
+    # a sliding soft contact hops (module docstring): what the sole moves in a gap counts once it
+    # is loaded again, so compare at a loaded tick
+    for _ in range(200):
+        if m.feet[Side.LEFT].loaded:
+            break
+        mujoco.mj_step(model, data)
+        m = meter.sample(data)
     foot = m.feet[Side.LEFT]
-    assert foot.stance and foot.slipping and foot.slip_events == 1
+    assert foot.loaded and foot.stance and foot.slipping and foot.slip_events == 1
     slid = np.linalg.norm(data.qpos[0:3] - start)
     assert slid > 0.05
     assert foot.slip_distance == pytest.approx(slid, rel=0.03)

@@ -158,21 +158,22 @@ def test_feedback_in_the_prediction_absorbs_small_deviations(flat_plan: Plan) ->
 
 
 def test_step_width_keeps_the_legs_uncrossed(flat_plan: Plan) -> None:
-    """A push towards the stance foot cannot cross the legs: the foothold stops at the spec's least
-    step width, or further out where the swing would pass the stance sole closer than the sole
-    width plus the gap (half-way between its lift-off and landing widths); the replan says it was
-    clamped.
+    """A push towards the stance foot cannot cross the legs: the foothold stops at the larger of
+    the spec's least step width and the sole width plus the gap (the soles do not touch at
+    landing), or further out where the swing would pass the stance sole closer than that
+    (half-way between its lift-off and landing widths); the replan says it was clamped.
     """
     hold, _, stance = _swing_to(flat_plan, 3)
     sign = hold.foot.sign
+    passing = 2 * HALF_WIDTH + StepAdjustConfig().foot_gap
+    assert passing > flat_plan.spec.lateral.step_width_min
     adj, _, _ = _replan_once(flat_plan, 3, 0.0, -sign * 0.6)
     width = sign * (adj.target(hold)[1] - stance.position[1])
-    assert width == pytest.approx(flat_plan.spec.lateral.step_width_min)
+    assert width == pytest.approx(passing)
     assert adj.replans[-1].clamped
     narrow = 0.12
     adj, _, _ = _replan_once(flat_plan, 3, 0.0, -sign * 0.6, lift_width=narrow)
     width = sign * (adj.target(hold)[1] - stance.position[1])
-    passing = 2 * HALF_WIDTH + StepAdjustConfig().foot_gap
     assert width == pytest.approx(2 * passing - narrow)
     assert 0.5 * (width + narrow) == pytest.approx(passing)
 

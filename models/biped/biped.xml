@@ -27,7 +27,7 @@
         <geom contype="0" conaffinity="0" group="2" density="0" material="skin"/>
       </default>
       <default class="collision">
-        <geom group="3" condim="3" friction="1.0 0.02 0.001" solref="0.004 1" rgba="0.9 0.4 0.1 1"/>
+        <geom group="3" condim="3" friction="1.0 0.02 0.001" solref="0.002 1" rgba="0.9 0.4 0.1 1"/>
         <default class="sole_contact">
           <geom type="sphere" size="0.0125"/>
         </default>

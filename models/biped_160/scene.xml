@@ -22,6 +22,6 @@
     <!-- priority="1": the floor's contact parameters govern its contacts with the feet (no solref
          averaging). They equal the biped's collision class, so results match either way. -->
     <geom name="floor" type="plane" size="0 0 0.05" material="grid" priority="1" condim="3"
-      friction="1.0 0.02 0.001" solref="0.004 1"/>
+      friction="1.0 0.02 0.001" solref="0.002 1"/>
   </worldbody>
 </mujoco>
