@@ -114,20 +114,22 @@ class WBCWeights:
     every factor being exactly 1 for it).
 
     Attributes:
-        com: CoM acceleration task in single support on a flat sole, per (m/s^2)^2. In single
-            support the CoM weight stays 10: there a stiffer CoM task pushes the CoPs to the
-            sole edges, and the friction margin p05 of the lightly loaded corners fell to
-            0.03-0.18 on ``flat`` and ``convex`` (measured again with solref 0.002 and 20:
-            ``convex`` 0.136, ``heel_toe`` ``inclined_rises`` walked today's way 0.061 against
-            0.19).
-        com_rolling: the same in single support on a rolling sole (the stance foot on its toe or
-            heel edge, a line contact), per (m/s^2)^2. Higher (20): an edge has no CoP room,
-            the angular momentum task is cheap, and at 10 the QP fell short of the planned
-            lateral CoM acceleration by 0.3-0.4 m/s^2 on stance toe rockers whose swing leg asks
-            a yaw moment of 26-36 N m (``heel_toe`` ``inclined`` seed 3, 0.6 m steps). With
-            contact solref 0.002 that seed drifted 47 mm sideways after the 0.2 m pit of
-            footholds 22-23 and fell in the stop at 10; with 20 in every single support it met
-            every target (CoM error rms 6.3 mm).
+        com: CoM acceleration task in single support (``com_rockers`` on rockers), per
+            (m/s^2)^2. 10: a stiffer CoM task pushes the CoPs to the sole edges, and the
+            friction margin p05 of the lightly loaded corners fell to 0.03-0.18 on ``flat`` and
+            ``convex`` (measured again with solref 0.002 and 20: ``convex`` 0.136,
+            ``heel_toe`` ``inclined_rises`` walked today's way 0.061 against 0.19).
+        com_rockers: the same in every single support of a plan that walks on rockers
+            (``reach.rockers``: the pivot on the heel edge, then the sole, then the toe edge),
+            per (m/s^2)^2. Higher (20): an edge has no CoP room, the angular momentum task is
+            cheap, and at 10 the QP fell short of the planned lateral CoM acceleration by
+            0.3-0.4 m/s^2 on stance toe rockers whose swing leg asks a yaw moment of 26-36 N m
+            (``heel_toe`` ``inclined`` seed 3, 0.6 m steps). Measured with contact solref 0.002
+            (``python -m experiments.heel_toe``, ``inclined``): 10 in single support, seed 3
+            drifted 47 mm sideways after the 0.2 m pit of footholds 22-23 and fell in the stop
+            (seeds 1, 2 and 4 met every target); 20 only while the stance sole is on an edge,
+            seed 2 fell at 3.90 s and seed 3 at 20.58 s (the weight switching inside a single
+            support); 20 in every single support, seeds 1-4 meet every target.
         com_double_support: the same with both feet in stance. Higher (100): with the CoPs held
             near the sole centres (``moment``) and a cheap angular momentum task, two feet can
             produce the commanded CoM acceleration only in a plane, and at 10 the QP gave up
@@ -163,7 +165,7 @@ class WBCWeights:
     """
 
     com: float = 10.0
-    com_rolling: float = 20.0
+    com_rockers: float = 20.0
     com_double_support: float = 100.0
     angular_momentum: float = 0.002
     torso: float = 0.2
@@ -710,6 +712,8 @@ class WholeBodyController:
         self._w = np.zeros(self._k_post.stop)
         w = self.weights
         # _w[0:3] (CoM) depends on the stance and is set every tick with the sole rows
+        reach = self.plan.spec.reach
+        self._w_com_single = w.com_rockers if reach is not None and reach.rockers else w.com
         self._w[3:6] = w.angular_momentum
         self._w[6:9] = w.torso
         self._w[self._k_post] = w.posture
@@ -1017,14 +1021,7 @@ class WholeBodyController:
         # soles: stance rows, wrench columns, swing tasks
         A[self._r_con_all, :nv] = T[self._k_feet]
         n_stance = sum(1 for s_ in SIDES if phases[s_].stance)
-        modes = [int(self.contact_mode(i, k, phases[s_])) for i, s_ in enumerate(SIDES)]
-        rolls = [self._roll.get((i, m)) for i, m in enumerate(modes)]
-        if n_stance == len(SIDES):
-            self._w[0:3] = self.weights.com_double_support
-        elif any(r is not None for r in rolls):  # the one stance foot on an edge
-            self._w[0:3] = self.weights.com_rolling
-        else:
-            self._w[0:3] = self.weights.com
+        self._w[0:3] = self.weights.com_double_support if n_stance == len(SIDES) else self._w_com_single
         share = self._load * (self._gravity + ref.com_acceleration[k][2]) / (CORNERS * max(n_stance, 1)) / self._s_v[0]
         for i, side in enumerate(SIDES):
             phase = phases[side]
@@ -1032,7 +1029,7 @@ class WholeBodyController:
             self._r_force[i] = r_force
             rows_k, con, nrm = self._k_swing[i], self._r_con[i], self._r_norm[i]
             jdot_qd = feet_jdot_qd[WRENCH * i : WRENCH * (i + 1)]
-            roll = rolls[i]
+            roll = self._roll.get((i, int(self.contact_mode(i, k, phase))))
             if roll is not None:
                 self._roll_rows(i, roll, data, r_force, tqd[rows_k], qd)
                 self._w[rows_k] = self._w_roll

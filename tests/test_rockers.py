@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import planner
+from controllers.wbc import WBCWeights
 from planner.motion import Rocker, StepMotion
 from planner.plan import ContactMode
 from planner.presets import build_preset
@@ -318,17 +319,15 @@ def test_a_strike_whose_need_no_pitch_covers_ends_as_early_as_the_rest_allows():
     assert strike.t_end < 1.6  # and the foot is flat long before the bound
 
 
-def test_the_qp_weighs_the_com_more_while_the_only_stance_foot_rolls_on_an_edge():
-    """In single support on a heel or toe rocker the QP's CoM task has ``WBCWeights.com_rolling``
-    (an edge has no CoP room), on a flat sole ``com``, in double support ``com_double_support``;
-    walked in MuJoCo over the first 2 s of the rockers plan."""
+def _com_weights(p: planner.Plan, seconds: float) -> tuple[dict[str, set[float]], WBCWeights]:
+    """The QP's CoM task weights seen in double support and in single support on an edge or a
+    flat sole, walking plan ``p`` in MuJoCo for ``seconds``."""
     import mujoco
 
     from controllers.ik import solve_plan
     from controllers.wbc import WholeBodyController
     from models.robot import DEFAULT_ROBOT
 
-    p = _plan(**{"reach.rockers": "true"})
     tr = p.trajectory
     assert tr is not None
     model = mujoco.MjModel.from_xml_path(str(DEFAULT_ROBOT / "scene.xml"))
@@ -338,21 +337,28 @@ def test_the_qp_weighs_the_com_more_while_the_only_stance_foot_rolls_on_an_edge(
     mujoco.mj_forward(model, data)
     wbc = WholeBodyController(model, p, jt)
     seen: dict[str, set[float]] = {"edge": set(), "flat": set(), "double": set()}
-    for _ in range(int(2.0 / model.opt.timestep)):
+    for _ in range(int(seconds / model.opt.timestep)):
         result = wbc.compute(data)
         k = wbc.ref.index(data.time)
         stance = [s for s in (Side.LEFT, Side.RIGHT) if result.stance[s]]
+        key = ""
         if len(stance) == 2:
             key = "double"
         elif len(stance) == 1:
-            mode = tr.feet[stance[0]].mode[k]
-            key = "edge" if mode in (ContactMode.TOE, ContactMode.HEEL) else "flat"
-        else:
-            key = ""
+            key = "edge" if tr.feet[stance[0]].mode[k] in (ContactMode.TOE, ContactMode.HEEL) else "flat"
         if key:
             seen[key].update(float(w) for w in wbc._w[0:3])
         data.ctrl[:] = result.torque
         mujoco.mj_step(model, data)
-    w = wbc.weights
-    assert w.com_rolling > w.com
-    assert seen == {"edge": {w.com_rolling}, "flat": {w.com}, "double": {w.com_double_support}}
+    return seen, wbc.weights
+
+
+def test_on_rockers_the_qp_weighs_the_com_more_in_every_single_support():
+    """A plan on rockers: every single support (on an edge or the flat sole between) has
+    ``WBCWeights.com_rockers``, double support ``com_double_support``; without rockers single
+    support has ``com``; walked in MuJoCo over the first 2 s."""
+    seen, w = _com_weights(_plan(**{"reach.rockers": "true"}), 2.0)
+    assert w.com_rockers > w.com
+    assert seen == {"edge": {w.com_rockers}, "flat": {w.com_rockers}, "double": {w.com_double_support}}
+    seen, w = _com_weights(_plan(), 2.0)
+    assert seen["flat"] == {w.com} and seen["double"] == {w.com_double_support}
