@@ -11,6 +11,7 @@ import mujoco
 
 import planner
 from controllers.ik import JointTrajectory, solve_plan
+from controllers.wbc import WholeBodyController
 from planner.presets import build_preset
 
 SCENE = Path(__file__).resolve().parent.parent / "models" / "biped" / "scene.xml"
@@ -29,3 +30,13 @@ def walkable_plan(n_steps: int = 3) -> planner.Plan:
 @functools.cache
 def walkable_trajectory(n_steps: int = 3) -> JointTrajectory:
     return solve_plan(flat_model(), walkable_plan(n_steps))
+
+
+def standing_on(p: planner.Plan) -> tuple[mujoco.MjModel, mujoco.MjData, WholeBodyController]:
+    """The biped's flat scene at the first pose of plan ``p``'s IK, and a controller on it."""
+    model = mujoco.MjModel.from_xml_path(str(SCENE))
+    jt = solve_plan(model, p)
+    data = mujoco.MjData(model)
+    data.qpos[:] = jt.q[0]
+    mujoco.mj_forward(model, data)
+    return model, data, WholeBodyController(model, p, jt)

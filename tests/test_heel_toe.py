@@ -190,10 +190,8 @@ def test_the_biped_walks_long_steps_heel_to_toe_with_line_contacts_on_the_rollin
     rolling foot only at its edge's corners, the toe edge stays put, and the walk ends upright."""
     import mujoco
 
-    from controllers.ik import solve_plan
-    from controllers.wbc import WholeBodyController
     from models.contract import CORNERS, TOE_CORNERS
-    from models.robot import DEFAULT_ROBOT
+    from tests._controllers_common import standing_on
 
     p = planner.plan(
         build_preset(
@@ -210,12 +208,7 @@ def test_the_biped_walks_long_steps_heel_to_toe_with_line_contacts_on_the_rollin
     tr = p.trajectory
     assert tr is not None
     assert all(x.ok for x in p.reach) and all(x.toe_off > math.radians(5) for x in p.reach[1:3])
-    model = mujoco.MjModel.from_xml_path(str(DEFAULT_ROBOT / "scene.xml"))
-    jt = solve_plan(model, p)
-    data = mujoco.MjData(model)
-    data.qpos[:] = jt.q[0]
-    mujoco.mj_forward(model, data)
-    wbc = WholeBodyController(model, p, jt)
+    model, data, wbc = standing_on(p)
     toe = np.array([c in TOE_CORNERS for c in CORNERS])
     rolled_ticks, off_edge, edge_drift = 0, 0.0, 0.0
     edge_start: dict[Side, np.ndarray] = {}

@@ -324,18 +324,11 @@ def _com_weights(p: planner.Plan, seconds: float) -> tuple[dict[str, set[float]]
     flat sole, walking plan ``p`` in MuJoCo for ``seconds``."""
     import mujoco
 
-    from controllers.ik import solve_plan
-    from controllers.wbc import WholeBodyController
-    from models.robot import DEFAULT_ROBOT
+    from tests._controllers_common import standing_on
 
     tr = p.trajectory
     assert tr is not None
-    model = mujoco.MjModel.from_xml_path(str(DEFAULT_ROBOT / "scene.xml"))
-    jt = solve_plan(model, p)
-    data = mujoco.MjData(model)
-    data.qpos[:] = jt.q[0]
-    mujoco.mj_forward(model, data)
-    wbc = WholeBodyController(model, p, jt)
+    model, data, wbc = standing_on(p)
     seen: dict[str, set[float]] = {"edge": set(), "flat": set(), "double": set()}
     for _ in range(int(seconds / model.opt.timestep)):
         result = wbc.compute(data)
