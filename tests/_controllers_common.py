@@ -33,8 +33,9 @@ def walkable_trajectory(n_steps: int = 3) -> JointTrajectory:
 
 
 def standing_on(p: planner.Plan) -> tuple[mujoco.MjModel, mujoco.MjData, WholeBodyController]:
-    """The biped's flat scene at the first pose of plan ``p``'s IK, and a controller on it."""
-    model = mujoco.MjModel.from_xml_path(str(SCENE))
+    """The biped's flat scene (the cached :func:`flat_model`) at the first pose of plan ``p``'s IK,
+    and a controller on it."""
+    model = flat_model()
     jt = solve_plan(model, p)
     data = mujoco.MjData(model)
     data.qpos[:] = jt.q[0]
