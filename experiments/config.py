@@ -157,6 +157,7 @@ def body_of(robot: RobotDescription) -> Body:
     sole = robot.feet[Side.LEFT].sole
     leg = robot.legs[Side.LEFT]
     ankle = robot.joint_range[robot.joint_names.index(f"{Side.LEFT.value}_ankle_pitch")]
+    knee = robot.joint_range[robot.joint_names.index(f"{Side.LEFT.value}_knee")]
     return Body(
         leg_length=round(robot.leg_length, BODY_ROUNDING),
         sole_length=round(sole.length, BODY_ROUNDING),
@@ -172,6 +173,7 @@ def body_of(robot: RobotDescription) -> Body:
         com_ahead_of_hip=round(float(robot.stand_com_offset[0]), BODY_ROUNDING),
         dorsiflexion=round(-float(ankle[0]), BODY_ROUNDING),
         plantarflexion=round(float(ankle[1]), BODY_ROUNDING),
+        knee_flexion=round(float(knee[1]), BODY_ROUNDING),
         thigh_mass=round(float(leg.masses[0]) / robot.total_mass, BODY_ROUNDING),
         shank_mass=round(float(leg.masses[1]) / robot.total_mass, BODY_ROUNDING),
         foot_mass=round(float(leg.masses[2]) / robot.total_mass, BODY_ROUNDING),

@@ -44,6 +44,7 @@ class Body:
         com_above_hip: CoM above the hip joint centres at the robot's standing keyframe, m.
         com_ahead_of_hip: CoM ahead of the hip joint centres there, m (< 0: behind).
         dorsiflexion, plantarflexion: the ankle pitch limits, rad (both > 0).
+        knee_flexion: the knee's flexion limit, rad (> 0).
         thigh_mass, shank_mass, foot_mass: each leg's segments' shares of the total mass (the
             ``"segments"`` hip model, :mod:`planner.hip_model`).
         thigh_com, shank_com: the thigh's CoM from the hip and the shank's from the knee along
@@ -70,6 +71,7 @@ class Body:
     com_ahead_of_hip: float
     dorsiflexion: float
     plantarflexion: float
+    knee_flexion: float
     thigh_mass: float
     shank_mass: float
     foot_mass: float
@@ -121,6 +123,8 @@ class Body:
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and 0 < value < math.pi / 2):
                 raise SpecError([SpecProblem(f"body.{name}", value, "a number in (0, pi/2) rad")])
+        if not (isinstance(self.knee_flexion, int | float) and 0 < self.knee_flexion < math.pi):
+            raise SpecError([SpecProblem("body.knee_flexion", self.knee_flexion, "a number in (0, pi) rad")])
 
 
 REFERENCE_BODY = Body(
@@ -138,6 +142,7 @@ REFERENCE_BODY = Body(
     com_ahead_of_hip=0.021914,
     dorsiflexion=0.9,
     plantarflexion=0.9,
+    knee_flexion=2.4,
     thigh_mass=0.1,
     shank_mass=0.0465,
     foot_mass=0.0145,

@@ -178,7 +178,9 @@ class StepReach:
         plantarflexion: the largest plantarflexion of a foot in contact, rad.
         toe_off: the toe-off pitch of the foot lifting in this step's span, rad (0: none).
         strike: the strike pitch of this step's landing, rad (> 0 toe, < 0 heel, 0 flat).
-        ok: margin >= ``reach.margin`` and both ankle pitches ``ankle_margin`` inside their limits.
+        ok: margin >= ``reach.margin``, both ankle pitches ``ankle_margin`` inside their limits
+            and the knees ``knee_margin`` inside their flexion limit.
+        knee_flexion: the largest knee flexion of either leg, in contact or swinging, rad.
     """
 
     step: int
@@ -190,6 +192,7 @@ class StepReach:
     toe_off: float
     strike: float
     ok: bool
+    knee_flexion: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -338,6 +341,7 @@ class Plan:
                     "plantarflexion": r.plantarflexion,
                     "toe_off": r.toe_off,
                     "strike": r.strike,
+                    "knee_flexion": r.knee_flexion,
                     "ok": r.ok,
                 }
                 for r in self.reach

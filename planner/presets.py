@@ -140,6 +140,7 @@ def reach_table(body: Body, heel_toe: bool) -> dict[str, Any]:
         "com_ahead_of_hip": body.com_ahead_of_hip,
         "dorsiflexion_deg": degrees_exact(body.dorsiflexion),
         "plantarflexion_deg": degrees_exact(body.plantarflexion),
+        "knee_flexion_deg": degrees_exact(body.knee_flexion),
         **{k: getattr(body, k) for k in SEGMENT_FIELDS},
         "rolling": heel_toe,
     }

@@ -22,7 +22,11 @@ which the presets fill from the robot's description):
   lean = atan2(v_x, v_z), v = R^T (hip - a), and the shank leans a further
   beta = acos((l_s^2 + d^2 - l_t^2) / (2 l_s d)), so the ankle's dorsiflexion is lean + beta
   (negative: plantarflexion). A foot rolled toes-down about its toe by p tilts its normal
-  forward by p, which is how toe-off relieves the trailing ankle (:mod:`planner.rolling`).
+  forward by p, which is how toe-off relieves the trailing ankle (:mod:`planner.rolling`);
+* the knee's flexion is the chain's interior angle's supplement,
+  knee = pi - acos((l_t^2 + l_s^2 - d^2) / (2 l_t l_s)), and a leg folds at most to
+  ``knee_flexion - knee_margin``: d >= F, the :func:`fold_length` (a swinging leg passing close
+  under its hip, over a riser, folds most).
 """
 
 from __future__ import annotations
@@ -46,6 +50,22 @@ Soles = Mapping[Side, tuple[FloatArray, FloatArray]]  # per side: sole positions
 def reach_length(r: ReachSpec) -> float:
     """L of the module docstring: the longest hip-to-ankle distance, m."""
     return math.sqrt(r.thigh**2 + r.shank**2 + 2.0 * r.thigh * r.shank * math.cos(r.knee_min))
+
+
+def fold_length(r: ReachSpec) -> float:
+    """F of the module docstring: the shortest hip-to-ankle distance, m (the knee flexed to
+    ``knee_flexion - knee_margin``).
+    """
+    knee = r.knee_flexion - r.knee_margin
+    return math.sqrt(r.thigh**2 + r.shank**2 + 2.0 * r.thigh * r.shank * math.cos(knee))
+
+
+def knee_of(distance: FloatArray, r: ReachSpec) -> FloatArray:
+    """The knee flexion (rad) of legs whose hip-to-ankle distance is ``distance``, m (clipped to
+    the chain's range).
+    """
+    cos_inner = (r.thigh**2 + r.shank**2 - np.asarray(distance, dtype=float) ** 2) / (2.0 * r.thigh * r.shank)
+    return np.pi - np.arccos(np.clip(cos_inner, -1.0, 1.0))
 
 
 def hips(com: FloatArray, side: Side, r: ReachSpec, soles: Soles | None = None) -> FloatArray:
@@ -177,12 +197,13 @@ def step_reach(
         lo, hi = bounds[k], bounds[k + 1]
         sel = (tr.t >= lo) & (tr.t < hi)
         best = (math.inf, math.nan, Side.LEFT)
-        dorsi_max, plantar_max = -math.inf, -math.inf
+        dorsi_max, plantar_max, knee_max = -math.inf, -math.inf, 0.0
         for side in Side:
             slack, dorsi, _ = legs[side]
             s, d = slack[sel], dorsi[sel]
             if np.all(np.isnan(s)):
                 continue
+            knee_max = max(knee_max, float(np.nanmax(knee_of(reach_length(r) - s, r))))
             i = int(np.nanargmin(s))
             if s[i] < best[0]:
                 best = (float(s[i]), float(tr.t[sel][i]), side)
@@ -195,8 +216,9 @@ def step_reach(
             best[0] >= r.margin - 1e-9
             and dorsi_max <= r.dorsiflexion - r.ankle_margin + 1e-9
             and plantar_max <= r.plantarflexion - r.ankle_margin + 1e-9
+            and knee_max <= r.knee_flexion - r.knee_margin + 1e-9
         )
-        out.append(StepReach(k, best[0], best[1], best[2], dorsi_max, plantar_max, toe_off, strike, ok))
+        out.append(StepReach(k, best[0], best[1], best[2], dorsi_max, plantar_max, toe_off, strike, ok, knee_max))
     return tuple(out)
 
 
@@ -205,9 +227,10 @@ def format_reach(rows: tuple[StepReach, ...], r: ReachSpec) -> str:
     lines = [
         f"reach: legs {reach_length(r):.3f} m hip to ankle (knee >= {math.degrees(r.knee_min):.1f} deg), "
         f"margin {r.margin * 1000:.0f} mm; ankle -{math.degrees(r.plantarflexion):.1f} .. "
-        f"+{math.degrees(r.dorsiflexion):.1f} deg dorsiflexion, {math.degrees(r.ankle_margin):.1f} deg kept",
+        f"+{math.degrees(r.dorsiflexion):.1f} deg dorsiflexion, {math.degrees(r.ankle_margin):.1f} deg kept; "
+        f"knee <= {math.degrees(r.knee_flexion):.1f} deg, {math.degrees(r.knee_margin):.1f} deg kept",
         f"{'step':>4s} {'margin mm':>9s} {'at (s)':>7s} {'foot':>5s} {'dorsi deg':>9s} {'plantar deg':>11s} "
-        f"{'toe-off deg':>11s} {'strike deg':>10s}  verdict",
+        f"{'toe-off deg':>11s} {'strike deg':>10s} {'knee deg':>8s}  verdict",
     ]
     for x in rows:
         why = []
@@ -220,10 +243,12 @@ def format_reach(rows: tuple[StepReach, ...], r: ReachSpec) -> str:
         if x.plantarflexion > r.plantarflexion - r.ankle_margin + 1e-9:
             over = math.degrees(x.plantarflexion - r.plantarflexion + r.ankle_margin)
             why.append(f"ankle plantarflexion {over:.1f} deg over")
+        if x.knee_flexion > r.knee_flexion - r.knee_margin + 1e-9:
+            why.append(f"knee flexion {math.degrees(x.knee_flexion - r.knee_flexion + r.knee_margin):.1f} deg over")
         lines.append(
             f"{x.step:4d} {x.margin * 1000:9.1f} {x.time:7.3f} {x.foot.value:>5s} {math.degrees(x.dorsiflexion):9.1f} "
-            f"{math.degrees(x.plantarflexion):11.1f} {math.degrees(x.toe_off):11.1f} {math.degrees(x.strike):10.1f}  "
-            + ("ok" if x.ok else "OUT OF REACH: " + "; ".join(why))
+            f"{math.degrees(x.plantarflexion):11.1f} {math.degrees(x.toe_off):11.1f} {math.degrees(x.strike):10.1f} "
+            f"{math.degrees(x.knee_flexion):8.1f}  " + ("ok" if x.ok else "OUT OF REACH: " + "; ".join(why))
         )
     bad = [x.step for x in rows if not x.ok]
     lines.append(f"{len(rows)} steps, {len(bad)} out of reach" + (f": {bad}" if bad else ""))
@@ -232,8 +257,10 @@ def format_reach(rows: tuple[StepReach, ...], r: ReachSpec) -> str:
 
 __all__ = [
     "ankles",
+    "fold_length",
     "format_reach",
     "hips",
+    "knee_of",
     "least_pitch",
     "leg",
     "reach_length",

@@ -10,8 +10,10 @@ evenly between each pair (:class:`BandSurface`); only the heights are chosen her
    slack and, for a foot on the ground, its ankle stays ``ankle_margin`` inside both limits at
    some pitch the foot's roll may take there (0 where it is flat; up to the cap times the roll's
    own profile where it rolls, :mod:`planner.rolling`: the roll's peak may still grow); a
-   swinging foot bounds the height from above only (its leg must reach the planned sole, its
-   ankle is free). The band is the intersection over both feet: [lo_i, hi_i]. Over a foot's
+   swinging foot's leg must reach the planned sole (from above) and fold no further than
+   ``knee_flexion - knee_margin`` (from below: a foot passing close under its hip, over a
+   riser, needs the hip high enough; :func:`planner.reach.fold_length`); its ankle is free.
+   The band is the intersection over both feet: [lo_i, hi_i]. Over a foot's
    pitches it is taken as [least lo, greatest hi] (an approximation: a height between two
    pitches' intervals would need a pitch between them, which the 7 tried may not show).
 2. **The fit.** A linear programme (SciPy's HiGHS) over the vertex heights v (the surface, its
@@ -46,7 +48,7 @@ from scipy.sparse import coo_matrix, csr_matrix, hstack, identity, vstack
 
 from planner.errors import PlanError
 from planner.plan import ContactMode, FootTrajectory, Trajectory
-from planner.reach import ankles, hip_pair, leg, reach_length, rolled
+from planner.reach import ankles, fold_length, hip_pair, leg, reach_length, rolled
 from planner.reach_surface import ReachSurface
 from planner.rolling import Roll, rise_candidates
 from planner.rotations import matrices_from_quats
@@ -100,6 +102,12 @@ def bands(tr: Trajectory, rolls: list[Roll], r: ReachSpec, stride: int = STRIDE)
             room = target**2 - v[:, 0] ** 2 - v[:, 1] ** 2
             top = np.where(room >= 0.0, -v[:, 2] + np.sqrt(np.maximum(room, 0.0)), -np.inf)
             hi[swing] = np.minimum(hi[swing], com[swing, 2] + top)
+            # and from below: hip z >= ankle z + sqrt(F^2 - horizontal^2), the knee folding no
+            # further than knee_flexion - knee_margin (reach.fold_length)
+            fold = fold_length(r)
+            room = fold**2 - v[:, 0] ** 2 - v[:, 1] ** 2
+            low = np.where(room > 0.0, np.sqrt(np.maximum(room, 0.0)) - v[:, 2], -np.inf)
+            lo[swing] = np.maximum(lo[swing], com[swing, 2] + low)
         ground = np.flatnonzero(~swing)
         if len(ground) == 0:
             continue

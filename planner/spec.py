@@ -35,6 +35,8 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
     dorsiflexion_deg = 51.57       # the ankle's dorsiflexion limit (toe-off keeps below it)
     plantarflexion_deg = 51.57     # the ankle's plantarflexion limit
     ankle_margin_deg = 3.0         # kept from both ankle limits
+    knee_flexion_deg = 137.51      # the knee's flexion limit (a swinging leg folds no further)
+    knee_margin_deg = 5.0          # kept from it
     toe_off_max_deg = 30.0         # largest toe-off pitch of a trailing foot
     strike_max_deg = 15.0          # largest heel-strike / toe-strike pitch of a landing foot
     toe_off_peak = 0.15            # share of the swing at which the toe-off pitch peaks
@@ -305,6 +307,10 @@ class ReachSpec:
         least_height: the lowest CoM height above the footholds it may take, m.
         dorsiflexion, plantarflexion: the ankle pitch limits, rad (both > 0).
         ankle_margin: kept from both ankle limits, rad.
+        knee_flexion: the knee's flexion limit, rad: a leg's hip-to-ankle distance is at least
+            that of a knee flexed to ``knee_flexion - knee_margin`` (a swinging leg over a riser
+            folds most).
+        knee_margin: kept from it, rad.
         toe_off_max: largest toe-off pitch, rad.
         strike_max: largest heel- or toe-strike pitch, rad.
         toe_off_peak: share of the swing at which a toe-off pitch peaks (the foot keeps rolling
@@ -351,6 +357,8 @@ class ReachSpec:
     dorsiflexion: float = REFERENCE_BODY.dorsiflexion
     plantarflexion: float = REFERENCE_BODY.plantarflexion
     ankle_margin: float = math.radians(3.0)
+    knee_flexion: float = REFERENCE_BODY.knee_flexion
+    knee_margin: float = math.radians(5.0)
     toe_off_max: float = math.radians(30.0)
     strike_max: float = math.radians(15.0)
     toe_off_peak: float = 0.15
@@ -395,11 +403,13 @@ _REACH_ANGLES = (
     "strike_max",
     "rocker_min",
 )
+_REACH_FOLD = ("knee_flexion", "knee_margin")  # read apart: the flexion limit passes 90 deg
 _REACH_KEYS = (
     *_REACH_LENGTHS,
     "nominal_height",
     "least_height",
     *(f"{a}_deg" for a in _REACH_ANGLES),
+    *(f"{a}_deg" for a in _REACH_FOLD),
     "toe_off_peak",
     "toe_off_swing",
     "strike_swing",
@@ -414,7 +424,7 @@ SURFACE_FITS = ("lower", "band")
 MIN_APEX_SHARE = 0.2  # the earliest and (1 -) the latest share of a swing its apex may be at
 HIP_MODELS = ("keyframe", "segments")
 # written only off their defaults
-_REACH_NEW = ("rockers", "rocker_min", "rocker_lead", "surface_fit", "hip_model", *SEGMENT_FIELDS)
+_REACH_NEW = ("rockers", "rocker_min", "rocker_lead", "surface_fit", "hip_model", *_REACH_FOLD, *SEGMENT_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -782,6 +792,11 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
             t, f"{key}_deg", "reach", None, lo=0.0, hi=90.0, lo_open=key != "ankle_margin", hi_open=True, unit="deg"
         )
         values[key] = getattr(d, key) if deg is None else math.radians(deg)
+    for key, hi in (("knee_flexion", 180.0), ("knee_margin", 90.0)):
+        deg = r.number(
+            t, f"{key}_deg", "reach", None, lo=0.0, hi=hi, lo_open=key == "knee_flexion", hi_open=True, unit="deg"
+        )
+        values[key] = getattr(d, key) if deg is None else math.radians(deg)
     for key in ("toe_off_peak", "toe_off_swing", "strike_swing"):
         values[key] = r.number(t, key, "reach", getattr(d, key), lo=0.0, hi=1.0, lo_open=key != "toe_off_peak")
     fit = t.get("surface_fit", "lower")
@@ -838,6 +853,14 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
         )
     if out.ankle_margin >= min(out.dorsiflexion, out.plantarflexion):
         r.problem("reach.ankle_margin_deg", math.degrees(out.ankle_margin), "less than both ankle limits")
+    if out.knee_flexion - out.knee_margin <= out.knee_min:
+        r.problem(
+            "reach.knee_margin_deg",
+            math.degrees(out.knee_margin),
+            f"less than reach.knee_flexion_deg - reach.knee_min_deg = "
+            f"{math.degrees(out.knee_flexion - out.knee_min):g}",
+            "a leg must be able to bend between the two",
+        )
     return out
 
 
@@ -1123,9 +1146,8 @@ def spec_to_dict(spec: GaitSpec) -> dict[str, Any]:
         d = ReachSpec()
         for k in _REACH_NEW:
             if getattr(rs, k) != getattr(d, k):
-                reach[f"{k}_deg" if k in _REACH_ANGLES else k] = (
-                    degrees_exact(getattr(rs, k)) if k in _REACH_ANGLES else getattr(rs, k)
-                )
+                angle = k in _REACH_ANGLES or k in _REACH_FOLD
+                reach[f"{k}_deg" if angle else k] = degrees_exact(getattr(rs, k)) if angle else getattr(rs, k)
         out["reach"] = reach
     out["steps"] = [
         _drop_none(

@@ -33,12 +33,20 @@ plane of the board the foot left (while it rises), of the lower of the two board
 (while it holds its apex height) or of the board it lands on (while it descends) -- a riser,
 a higher board in between, a bump. Terrain at or below that plane is no obstacle, so the foot can
 leave and reach its footholds; an obstacle under the sole at lift-off or touchdown (a
-foothold too close to a riser) is an error. A is chosen on the min-jerk descent; the
+foothold too close to a riser) is an error. While it descends the sole (tilted as planned) also
+stays above the board it lands on by ``clearance`` (1 - s), s the horizontal progress, zero at
+touchdown: a riser in front of a board that slopes down towards the foothold (Table I's board)
+is that board's plane, so no obstacle, but the sole's front reaches it before the foot point
+does (without the rule the sole's front cut 37 mm into the riser's top). Over a flat board the
+rule does not bind for ``lift_fraction`` <= 1/4 (the descent then lags the horizontal profile);
+of the report's and ``experiments.heel_toe``'s 156 plans it changed only ``mocap_board``'s (and
+``inclined_level`` seed 0's heel-to-toe one, through the band fit's knee bound). A is chosen on the min-jerk descent; the
 touchdown-speed term only raises the descent, so it clears the same obstacles.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -46,9 +54,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planner.errors import SwingError
-from planner.rotations import quat_multiply, relative_rotation_vector
+from planner.rotations import matrices_from_quats, quat_multiply, relative_rotation_vector
 from planner.spec import SwingSpec
-from planner.terrain import Terrain
+from planner.terrain import Board, Terrain
 
 FloatArray = NDArray[np.float64]
 
@@ -57,6 +65,7 @@ _GRID = (7, 3)  # points along x and y of the sole rectangle checked for obstacl
 OBSTACLE_TOLERANCE = 1e-4  # m above the reference board plane that makes terrain an obstacle
 DOWN_SHARES = 6  # apex shares tried onto a lower board, from down_apex_share to 1/2
 APEX_TOLERANCE = 0.005  # m a later apex may rise above a mid-swing one
+DESCENT_REFINE = 4  # the landing board's rule is sampled this many times finer than the obstacles'
 
 
 _Ends = tuple[
@@ -187,6 +196,49 @@ class Swing:
         }
 
 
+def _board_of(terrain: Terrain, foothold: FloatArray) -> int | None:
+    """Index of the board under ``foothold`` (``None``: on the ground)."""
+    return terrain.board_index(float(foothold[0]), float(foothold[1]))
+
+
+def _board_apex(
+    board: Board,
+    rot: FloatArray,
+    xy: FloatArray,
+    s: FloatArray,
+    frac: FloatArray,
+    sole: FloatArray,
+    p1: FloatArray,
+    settings: SwingSpec,
+) -> float:
+    """The least apex height that keeps a descending sole (rotations ``rot`` (n, 3, 3), foot point
+    ``xy`` (n, 2), horizontal progress ``s``, descent profile ``frac`` (n,), all > 0) above the
+    board it lands on by ``clearance (1 - s)`` (:func:`_apex`); -inf where nothing binds. The
+    plane is linear, so over the part of the sole above the board it is highest at a corner of
+    that part: the sole's ``sole`` grid points (its x-y offsets, m) clipped into the board's
+    rectangle, at the sole plane's height over each (the riser's edge included).
+    """
+    offset = np.einsum("nkj,ij->nik", rot[:, :, :2], sole)  # R g of each grid point g (yaw-free sole)
+    px, py = xy[:, None, 0] + offset[..., 0], xy[:, None, 1] + offset[..., 1]
+    over = np.any(board.contains(px, py), axis=1)
+    if not np.any(over):
+        return -math.inf
+    qx = np.clip(px[over], board.x_min, board.x_max) - xy[over, None, 0]
+    qy = np.clip(py[over], board.y_min, board.y_max) - xy[over, None, 1]
+    r = rot[over]
+    # the sole plane's height over (qx, qy) from the foot point: g solves R[:2, :2] g = q
+    det = r[:, 0, 0] * r[:, 1, 1] - r[:, 0, 1] * r[:, 1, 0]
+    gx = (r[:, 1, 1, None] * qx - r[:, 0, 1, None] * qy) / det[:, None]
+    gy = (r[:, 0, 0, None] * qy - r[:, 1, 0, None] * qx) / det[:, None]
+    lift = r[:, 2, 0, None] * gx + r[:, 2, 1, None] * gy
+    need = board.plane_height(xy[over, None, 0] + qx, xy[over, None, 1] + qy) - lift
+    need = need.max(axis=1) + settings.clearance * (1.0 - s[over]) - p1[2]
+    bind = need > OBSTACLE_TOLERANCE  # touchdown's own round-off is no need
+    if not np.any(bind):
+        return -math.inf
+    return float(np.max(p1[2] + need[bind] / frac[over][bind]))
+
+
 def _plane(terrain: Terrain, foothold: FloatArray) -> Callable[[FloatArray, FloatArray], FloatArray]:
     """Height of the plane of the board under ``foothold`` (the ground's when it is on none)."""
     i = terrain.board_index(float(foothold[0]), float(foothold[1]))
@@ -266,4 +318,21 @@ def _apex(ends: _Ends, terrain: Terrain, settings: SwingSpec, share: float, desc
     ok = np.isfinite(obstacle) & (frac > 0.0)
     if np.any(ok):
         apex = max(apex, float(np.max(z_from[ok] + (need[ok] - z_from[ok]) / frac[ok])))
+    # descending, the sole stays above the board it lands on by the clearance shrinking with the
+    # horizontal progress to zero at touchdown (the sole tilted as planned): a riser in front of a
+    # board that slopes down towards the foothold is no obstacle by its plane, but the sole's
+    # front reaches the board before the foot point does
+    # (sampled DESCENT_REFINE times finer: the need peaks as the sole's front reaches the board)
+    i = _board_of(terrain, p1)
+    if i is not None:
+        td = np.linspace(t0, t1, DESCENT_REFINE * (_CHECK_POINTS - 1) + 1)
+        sd, _, _ = trial._horizontal(td)
+        up_d, arg_d, _ = trial._shares((td - t0) / (t1 - t0))
+        frac_d, _, _ = min_jerk(arg_d)
+        down = ~up_d & (frac_d > 0.0)
+        if np.any(down):
+            xy_d = p0[None, :2] + sd[down, None] * (p1[:2] - p0[:2])[None, :]
+            rot = matrices_from_quats(trial.evaluate(td[down])["quat"])
+            board = terrain.boards[i]
+            apex = max(apex, _board_apex(board, rot, xy_d, sd[down], frac_d[down], sole, p1, settings))
     return apex

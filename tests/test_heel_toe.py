@@ -13,7 +13,7 @@ import planner
 from planner.cli import main as planner_main
 from planner.plan import ContactMode
 from planner.presets import build_preset
-from planner.reach import ankles, hips, least_pitch, leg, reach_length, rolled
+from planner.reach import ankles, fold_length, format_reach, hips, knee_of, least_pitch, leg, reach_length, rolled
 from planner.rotations import matrices_from_quats
 from planner.side import Side
 from planner.spec import ReachSpec, SpecError, spec_from_dict, spec_to_dict
@@ -128,7 +128,7 @@ def test_plan_json_names_the_modes_and_the_reach(tmp_path):
     d = json.loads(p.to_json())
     assert set(d["trajectory"]["left_mode"]) <= {"flat", "toe", "heel", "swing"}
     assert len(d["trajectory"]["right_pitch"]) == len(d["trajectory"]["t"])
-    assert {"step", "margin", "dorsiflexion", "toe_off", "strike", "ok"} <= set(d["reach"][0])
+    assert {"step", "margin", "dorsiflexion", "toe_off", "strike", "knee_flexion", "ok"} <= set(d["reach"][0])
 
 
 def test_spec_reach_table_round_trips_and_bad_values_name_their_field():
@@ -310,3 +310,49 @@ def test_a_foot_on_its_toe_after_lift_off_is_not_airborne_so_a_toe_reload_is_no_
         det.update(t_lift + 0.01, sample(False), sole, lows)
         det.update(t_lift + 0.02, sample(True), sole, lows)
         assert len(det.events.touchdowns) == (1 if bottom is None else 0)
+
+
+def test_a_leg_folds_to_its_knee_limit_at_the_fold_length():
+    r = ReachSpec(knee_flexion=2.4, knee_margin=0.1)
+    hip = np.array([[0.0, 0.0, 0.0]])
+    ankle = np.array([[0.0, 0.0, -fold_length(r)]])
+    d = np.linalg.norm(hip - ankle, axis=1)
+    assert knee_of(d, r)[0] == pytest.approx(2.3, abs=1e-9)
+    assert knee_of(np.array([r.thigh + r.shank]), r)[0] == pytest.approx(0.0, abs=1e-6)
+    assert knee_of(np.array([reach_length(r)]), r)[0] == pytest.approx(r.knee_min, abs=1e-9)
+
+
+# Table I's board with the heel-to-toe gait of experiments.heel_toe
+BOARD = {
+    "reach.rolling": "true",
+    "com_surface": '"reach"',
+    "reach.rockers": "true",
+    "reach.surface_fit": '"band"',
+    "reach.hip_model": '"segments"',
+    "double_support_fraction": "0",
+    "start.duration": "0.65",
+    "reach.margin": "0.03",
+}
+
+
+def test_the_check_flags_a_swinging_knee_folded_past_its_limit_and_the_band_lifts_the_hip_for_it():
+    """Onto Table I's board the first swing crosses the 0.45 m riser under its hip: its knee
+    folds past the 137.5 deg limit. The step report names it; the band fit's floor from the
+    swinging leg lifts the CoM there (by 18 mm when measured) though not enough."""
+    folded = planner.plan(build_preset("mocap_board", overrides=BOARD))
+    free = planner.plan(
+        build_preset("mocap_board", overrides={**BOARD, "reach.knee_flexion_deg": "179", "reach.knee_margin_deg": "0"})
+    )
+    r = folded.spec.reach
+    first = folded.reach[0]
+    assert not first.ok and first.knee_flexion > r.knee_flexion - r.knee_margin
+    assert "knee flexion" in format_reach(folded.reach, r)
+    assert free.reach[0].ok  # the same plan without the knee's limit: every other bound holds
+
+    def passing(p: planner.Plan) -> float:  # the CoM's height as the swing passes under the hip
+        t = p.trajectory.t
+        return float(p.trajectory.com[(t > 1.4) & (t < 1.55), 2].max())
+
+    assert passing(folded) > passing(free) + 0.01
+    assert folded.reach[0].knee_flexion < free.reach[0].knee_flexion
+    assert all(x.ok for x in folded.reach[2:])

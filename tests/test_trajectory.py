@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
+import math
 
 import numpy as np
 import pytest
@@ -324,3 +325,42 @@ def test_the_down_apex_share_is_a_checked_spec_field_written_only_off_its_defaul
     assert late.swing.down_apex_share == 0.7 and spec_from_dict(spec_to_dict(late)) == late
     with pytest.raises(SpecError, match=r"swing\.down_apex_share"):
         spec_from_dict({**base, "swing": {**base["swing"], "down_apex_share": 0.95}})
+
+
+def test_a_swing_onto_a_board_that_slopes_down_from_its_riser_clears_the_riser():
+    """Table I's board: a 0.45 m riser, then a 14.4 deg slope down to the foothold 0.255 m past it.
+    The riser is no obstacle by the landing board's plane (it is that plane), but the sole's
+    front reaches the board before the foot point does: the descent keeps the sole, tilted as
+    planned, above the board by the clearance shrinking to zero at touchdown (without that rule
+    the sole's front cut 13 mm into the riser's top, and the biped's foot caught on it)."""
+    from planner.rotations import matrices_from_quats
+    from planner.spec import SwingSpec
+    from planner.swing import plan_swing
+    from planner.terrain import Board, Terrain
+
+    pitch = -math.atan2(0.45, 1.75)
+    board = Board(0.3, 2.05, -0.35, 0.35, (0.3, 0.0, 0.45), pitch=pitch)
+    terrain = Terrain((board,))
+    settings = SwingSpec()
+    p0 = np.array([-0.55, 0.1, 0.0])
+    p1 = np.array([0.555, 0.1, float(board.plane_height(0.555, 0.1))])
+    q0, q1 = np.array([1.0, 0.0, 0.0, 0.0]), terrain.foot_quat(0.555, 0.1)
+    swing = plan_swing(p0, q0, p1, q1, 0.0, 0.63, terrain, settings)
+    t = np.linspace(0.0, 0.63, 631)[1:-1]
+    ev = swing.evaluate(t)
+    rot = matrices_from_quats(ev["quat"])
+    gx, gy = np.meshgrid(
+        np.linspace(-0.5, 0.5, 27) * settings.sole_length, np.linspace(-0.5, 0.5, 5) * settings.sole_width
+    )
+    grid = np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])
+    points = ev["position"][:, None, :] + np.einsum("nij,kj->nki", rot, grid)
+    ground = terrain.height(points[..., 0], points[..., 1])
+    assert np.min(points[..., 2] - ground) > 0.0  # the sole never meets the terrain in the air
+    # over the board the descent keeps the clearance times what is left of the horizontal motion
+    s, _, _ = swing._horizontal(t)
+    descending = t > swing.descent_start * 0.63
+    on = board.contains(points[..., 0], points[..., 1]) & descending[:, None]
+    need = (settings.clearance * (1.0 - s))[:, None] * np.ones(points.shape[1])
+    assert np.all((points[..., 2] - ground)[on] >= need[on] - 1e-3)  # to the planner's sampling
+    front = (points[:, -1, 0] > 0.3) & (points[:, -1, 0] < 0.35)  # a front corner just past the riser
+    assert np.any(front & descending)
