@@ -245,10 +245,13 @@ class WBCConfig:
             the feet on bumps in double support, issue 12 §1).
         corner_release: how long a corner counts as touching after its switch opens, in [s] (a
             soft contact flickers while it carries load).
-        qp_fallback: 0 (the default): a failed OSQP solve fails the tick (the policy holds the last
-            torques). 1: it is solved again by :mod:`controllers.qp_fallback`, exactly (DAQP) and,
-            if infeasible, with the stance soles' no-acceleration rows relaxed (slack costed
-            ``fallback.slack_weight``; dynamics, torque limits and friction stay hard).
+        qp_fallback: 1 (the default): a failed OSQP solve is solved again by
+            :mod:`controllers.qp_fallback`, exactly (DAQP) and, if infeasible, with the stance
+            soles' no-acceleration rows relaxed (slack costed ``fallback.slack_weight``; dynamics,
+            torque limits and friction stay hard), so a walk ends only when physics does. 0: a
+            failed OSQP solve fails the tick (the policy holds the last torques). The default
+            since the 2 ms contact: ``inclined_rises`` seed 2 at ds 0.25 had 4 failed ticks at a
+            lift-off (OSQP at its 2000 iterations), none with the fallback (5 exact ticks).
         fallback: the fallback's settings.
         dynamic_filter: IK passes along the plan's CoM corrected by the dynamic filter
             (:mod:`controllers.dynamic_filter`: the whole body's ZMP, not the point mass's, on the
@@ -284,7 +287,7 @@ class WBCConfig:
     clock: ClockConfig = field(default_factory=ClockConfig)
     corner_sensing: int = 0
     corner_release: float = 0.005
-    qp_fallback: int = 0
+    qp_fallback: int = 1
     fallback: FallbackConfig = field(default_factory=FallbackConfig)
     dynamic_filter: int = 0
     refresh_kinematics: bool = True

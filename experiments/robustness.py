@@ -311,7 +311,7 @@ def document(
         f"`controller.retime {RETIME:g}`, the plan's clock re-timed from the measured sagittal CoM "
         "(`controllers.clock`, opt-in); "
         "`controller.qp_fallback 1`, a failed QP tick solved again by DAQP, exactly or with the stance rows "
-        "relaxed (`controllers.qp_fallback`, opt-in); "
+        "relaxed (`controllers.qp_fallback`, the default since the 2 ms contact; `0` holds the last torques); "
         f"`swing.touchdown_speed {SOFT_TOUCHDOWN:g}`, swings that reach their planned landing descending at "
         f"{SOFT_TOUCHDOWN:g} m/s and keep descending at that speed until contact (opt-in); "
         "`controller.corner_sensing 1`, a flat stance foot in double support pushing only on the sole corners "

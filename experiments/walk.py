@@ -313,9 +313,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--qp-fallback",
-        action="store_true",
+        action=argparse.BooleanOptionalAction,
+        default=True,
         help="solve a failed QP tick again (controllers.qp_fallback: DAQP exactly, then with the stance rows "
-        "relaxed) instead of holding the last torques",
+        "relaxed; the default); --no-qp-fallback holds the last torques instead",
     )
     p.add_argument(
         "--dynamic-filter",
@@ -429,7 +430,7 @@ def controller_from_args(args: argparse.Namespace) -> WBCConfig:
             lateral_replan=float(getattr(args, "lateral_replan", 0.0)),
             sagittal_replan=float(getattr(args, "sagittal_replan", 0.0)),
             retime=float(getattr(args, "retime", 0.0)),
-            qp_fallback=int(getattr(args, "qp_fallback", False)),
+            qp_fallback=int(getattr(args, "qp_fallback", True)),
             corner_sensing=int(getattr(args, "corner_sensing", False)),
             dynamic_filter=int(getattr(args, "dynamic_filter", 0)),
         )

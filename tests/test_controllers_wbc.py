@@ -178,7 +178,8 @@ def _run(wbc: WholeBodyController, model: mujoco.MjModel, data: mujoco.MjData, t
 
 def test_an_injected_failed_solve_holds_the_last_torques_then_recovers() -> None:
     model, data, probe = _standing()
-    wbc = WholeBodyController(model, walkable_plan(), walkable_trajectory(), solver=None)
+    held = WBCConfig(qp_fallback=0)  # the fallback (the default) would solve the failed ticks again
+    wbc = WholeBodyController(model, walkable_plan(), walkable_trajectory(), held, solver=None)
     wbc.qp = _FailingSolver(wbc, start=10, count=3)
     results = _run(wbc, model, data, 20)
     del probe
@@ -193,7 +194,7 @@ def test_an_injected_failed_solve_holds_the_last_torques_then_recovers() -> None
 
 def test_more_failed_ticks_than_hold_ticks_end_in_safe_mode_and_flag_the_failure() -> None:
     model, data, _ = _standing()
-    config = WBCConfig()
+    config = WBCConfig(qp_fallback=0)
     wbc = WholeBodyController(model, walkable_plan(), walkable_trajectory(), config)
     wbc.qp = _FailingSolver(wbc, start=5, count=1000)
     results = _run(wbc, model, data, 5 + config.policy.hold_ticks + 5)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ import pytest
 
 import planner
 from controllers.qp_backend import SparseQP
+from controllers.wbc import WBCConfig
 from experiments import episode as episode_module
 from experiments.config import EpisodeConfig
 from experiments.metrics import METRIC_KEYS, Touchdown, compute_metrics, count_events
@@ -157,8 +159,6 @@ class _FailingAfter(SparseQP):
         result = super().solve(*args, **kwargs)
         if self.calls <= self.fail_after:
             return result
-        from dataclasses import replace
-
         return replace(result, status="maximum iterations reached", status_val=-2, success=False, x=None, y=None)
 
 
@@ -168,6 +168,7 @@ def test_a_controller_failure_mid_walk_is_a_failed_run_with_partial_records(
     real = episode_module.WholeBodyController
 
     def failing(model, plan, jt, config=None, friction=None, robot=None):
+        config = replace(config or WBCConfig(), qp_fallback=0)  # held: the fallback would solve the ticks again
         probe = real(model, plan, jt, config, friction=friction, robot=robot)
         qp = _FailingAfter(probe.p_mask, probe.a_mask, probe.config.qp, fail_after=1500)
         return real(model, plan, jt, config, friction=friction, solver=qp, robot=robot)

@@ -79,7 +79,7 @@ def test_a_failed_tick_takes_the_exact_solution_instead_of_holding() -> None:
     plan, jt = walkable_plan(), walkable_trajectory()
     data = {k: mujoco.MjData(model) for k in ("held", "fallback")}
     ctl = {
-        "held": WholeBodyController(model, plan, jt, WBCConfig()),
+        "held": WholeBodyController(model, plan, jt, WBCConfig(qp_fallback=0)),
         "fallback": WholeBodyController(model, plan, jt, WBCConfig(qp_fallback=1)),
     }
     solvers = {}
@@ -114,7 +114,7 @@ def test_slope_at_mu_half_ends_in_a_fall_not_a_controller_failure_with_the_fallb
     with the fallback every tick applies a solution, 12 of them relaxed, and the walk ends only
     when physics does (the torso at 45 deg at t = 2.033 s).
     """
-    base = EpisodeConfig(preset="slope", overrides={"friction": "0.5"})
+    base = EpisodeConfig(preset="slope", overrides={"friction": "0.5"}, controller=WBCConfig(qp_fallback=0))
     held = run_episode(base)
     assert held.failure is not None and held.failure.kind is FailureKind.CONTROLLER
     assert held.metrics.qp_fallback_ticks == 0
