@@ -40,8 +40,9 @@ is that board's plane, so no obstacle, but the sole's front reaches it before th
 does (without the rule the sole's front cut 37 mm into the riser's top). Over a flat board the
 rule does not bind for ``lift_fraction`` <= 1/4 (the descent then lags the horizontal profile);
 of the report's and ``experiments.heel_toe``'s 156 plans it changed only ``mocap_board``'s (and
-``inclined_level`` seed 0's heel-to-toe one, through the band fit's knee bound). A is chosen on the min-jerk descent; the
-touchdown-speed term only raises the descent, so it clears the same obstacles.
+``inclined_level`` seed 0's heel-to-toe one, through the band fit's knee bound). A is chosen on
+the min-jerk descent; the touchdown-speed term only raises the descent, so it clears the same
+obstacles.
 """
 
 from __future__ import annotations

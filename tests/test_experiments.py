@@ -238,3 +238,14 @@ def test_an_internal_error_is_a_failed_run_with_its_traceback_kept(tmp_path: Pat
     assert failure["message"].startswith("RuntimeError: injected bug") and result.exit_code == 70
     assert "injected bug" in (tmp_path / "bug" / "traceback.txt").read_text()
     assert json.loads((tmp_path / "bug" / "status.json").read_text())["status"] == "failed"
+
+
+def test_the_qp_fallback_is_the_default_and_no_qp_fallback_holds_instead() -> None:
+    from experiments.walk import build_parser, controller_from_args
+
+    parser = build_parser()
+    base = ["--preset", "flat", "--out", "x"]
+    assert WBCConfig().qp_fallback == 1
+    assert controller_from_args(parser.parse_args(base)).qp_fallback == 1
+    assert controller_from_args(parser.parse_args([*base, "--qp-fallback"])).qp_fallback == 1
+    assert controller_from_args(parser.parse_args([*base, "--no-qp-fallback"])).qp_fallback == 0
