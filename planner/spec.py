@@ -787,15 +787,10 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
     values["least_height"] = r.number(
         t, "least_height", "reach", d.least_height, lo=0.0, hi=MAX_COM_HEIGHT, lo_open=True, unit="m"
     )
-    for key in _REACH_ANGLES:
-        deg = r.number(
-            t, f"{key}_deg", "reach", None, lo=0.0, hi=90.0, lo_open=key != "ankle_margin", hi_open=True, unit="deg"
-        )
-        values[key] = getattr(d, key) if deg is None else math.radians(deg)
-    for key, hi in (("knee_flexion", 180.0), ("knee_margin", 90.0)):
-        deg = r.number(
-            t, f"{key}_deg", "reach", None, lo=0.0, hi=hi, lo_open=key == "knee_flexion", hi_open=True, unit="deg"
-        )
+    for key in (*_REACH_ANGLES, *_REACH_FOLD):
+        hi = 180.0 if key == "knee_flexion" else 90.0  # the knee's flexion limit passes 90 deg
+        lo_open = key not in ("ankle_margin", "knee_margin")  # a margin may be 0
+        deg = r.number(t, f"{key}_deg", "reach", None, lo=0.0, hi=hi, lo_open=lo_open, hi_open=True, unit="deg")
         values[key] = getattr(d, key) if deg is None else math.radians(deg)
     for key in ("toe_off_peak", "toe_off_swing", "strike_swing"):
         values[key] = r.number(t, key, "reach", getattr(d, key), lo=0.0, hi=1.0, lo_open=key != "toe_off_peak")

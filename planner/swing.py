@@ -162,6 +162,21 @@ class Swing:
             ddz = ddz + (v / h) * sig * (24.0 - 84.0 * sig + 60.0 * sig**2)
         return z, dz, ddz
 
+    def orientation(self, s: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Orientations (n, 4) at horizontal progress ``s`` (n,) (module docstring), and the
+        rotation vector from q0 to q1.
+        """
+        q0 = np.array(self.q0)
+        rv = relative_rotation_vector(q0, np.array(self.q1))
+        angle = float(np.linalg.norm(rv))
+        if angle == 0.0:
+            return np.tile(q0, (len(s), 1)), rv
+        half = 0.5 * angle * s
+        rel = np.empty((len(s), 4))
+        rel[:, 0] = np.cos(half)
+        rel[:, 1:] = np.sin(half)[:, None] * (rv / angle)
+        return quat_multiply(rel, q0), rv
+
     def evaluate(self, t: FloatArray) -> dict[str, FloatArray]:
         """Position, velocity, acceleration (n, 3), orientation (n, 4), angular velocity (n, 3)."""
         t = np.asarray(t, float)
@@ -177,17 +192,7 @@ class Swing:
         vel[:, :2] = ds[:, None] * d[:2]
         acc[:, :2] = dds[:, None] * d[:2]
         pos[:, 2], vel[:, 2], acc[:, 2] = z, dz, ddz
-        q0 = np.array(self.q0)
-        rv = relative_rotation_vector(q0, np.array(self.q1))
-        angle = float(np.linalg.norm(rv))
-        if angle == 0.0:
-            quat = np.tile(q0, (n, 1))
-        else:
-            half = 0.5 * angle * s
-            rel = np.empty((n, 4))
-            rel[:, 0] = np.cos(half)
-            rel[:, 1:] = np.sin(half)[:, None] * (rv / angle)
-            quat = quat_multiply(rel, q0)
+        quat, rv = self.orientation(s)
         return {
             "position": pos,
             "velocity": vel,
@@ -242,7 +247,7 @@ def _board_apex(
 
 def _plane(terrain: Terrain, foothold: FloatArray) -> Callable[[FloatArray, FloatArray], FloatArray]:
     """Height of the plane of the board under ``foothold`` (the ground's when it is on none)."""
-    i = terrain.board_index(float(foothold[0]), float(foothold[1]))
+    i = _board_of(terrain, foothold)
     if i is None:
         return lambda x, y: np.full(np.broadcast(x, y).shape, terrain.ground_height)
     return terrain.boards[i].plane_height
@@ -333,7 +338,7 @@ def _apex(ends: _Ends, terrain: Terrain, settings: SwingSpec, share: float, desc
         down = ~up_d & (frac_d > 0.0)
         if np.any(down):
             xy_d = p0[None, :2] + sd[down, None] * (p1[:2] - p0[:2])[None, :]
-            rot = matrices_from_quats(trial.evaluate(td[down])["quat"])
+            rot = matrices_from_quats(trial.orientation(sd[down])[0])
             board = terrain.boards[i]
             apex = max(apex, _board_apex(board, rot, xy_d, sd[down], frac_d[down], sole, p1, settings))
     return apex

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import planner
+from experiments.heel_toe import CASE_NAMES, Run
 from planner.cli import main as planner_main
 from planner.plan import ContactMode
 from planner.presets import build_preset
@@ -323,16 +324,7 @@ def test_a_leg_folds_to_its_knee_limit_at_the_fold_length():
 
 
 # Table I's board with the heel-to-toe gait of experiments.heel_toe
-BOARD = {
-    "reach.rolling": "true",
-    "com_surface": '"reach"',
-    "reach.rockers": "true",
-    "reach.surface_fit": '"band"',
-    "reach.hip_model": '"segments"',
-    "double_support_fraction": "0",
-    "start.duration": "0.65",
-    "reach.margin": "0.03",
-}
+BOARD = Run(CASE_NAMES["mocap_board"], "heel_toe", 0).overrides()
 
 
 def test_the_check_flags_a_swinging_knee_folded_past_its_limit_and_the_band_lifts_the_hip_for_it():
