@@ -17,6 +17,9 @@ is in the same grid):
   and with the lateral footholds replanned from the measured state (1, ``controllers.step_adjust``),
   in one grid, published as one row per controller (the family's ``compare`` axis) so that the two
   stand side by side;
+* ``push_directions`` (``flat`` only): |dv| = 0.15, 0.3, 0.45, 0.6 m/s in 8 directions (every
+  45 deg, ``push_dv`` and ``push_direction_deg``) at the same 4 phases, today's controller: the
+  largest push survived at every phase, per direction (issue 12's figure);
 * ``friction``: mu = 0.3, 0.4, 0.5, 0.7 (and the presets' 1.0 as the baseline), with a failed QP
   tick held (``controller.qp_fallback`` 0) and solved again (1, :mod:`controllers.qp_fallback`);
 * ``friction_soft``: the same with the whole-body QP's soft friction pyramid
@@ -69,6 +72,7 @@ NOISY_SEEDS = 3
 TERRAIN_SEEDS = 10  # issue 12's targets are over at least 10 seeds
 TERRAIN_CORRELATION = 0.05  # m, the terrain noise's smoothing length in issue 12's targets
 PHASES = "0.125,0.375,0.625,0.875"
+DIRECTIONS = "0,45,90,135,180,225,270,315"  # deg, 0 forward, 90 to the left (issue 12: 8 directions)
 SOFT_TOUCHDOWN = 0.25  # m/s, the swing's downward speed at landing compared on noisy terrain
 RETIME = 2.0  # 1/s, the re-timed plan clock's gain compared on sagittal pushes (controllers.clock)
 BEGIN = "<!-- robustness:begin -->"
@@ -81,7 +85,8 @@ class Family:
 
     ``compare`` names some of the grid's axes (controller or spec settings); each combination of
     their values is published as a separate row, each against the grid's one baseline (every axis
-    nominal): before and after, measured in the same sweep.
+    nominal): before and after, measured in the same sweep. ``presets`` limits the family to those
+    presets (empty: every preset swept).
     """
 
     name: str
@@ -89,6 +94,7 @@ class Family:
     seeds: int = 1
     what: str = ""
     compare: tuple[str, ...] = ()
+    presets: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         axes = {a.partition("=")[0] for grid in self.grids for a in grid}
@@ -111,6 +117,12 @@ FAMILIES = (
         (("push_dvy=-0.3,-0.15,0.15,0.3", f"push_fraction={PHASES}", "controller.lateral_replan=0,1"),),
         what="pushes sideways",
         compare=("controller.lateral_replan",),
+    ),
+    Family(
+        "push_directions",
+        (("push_dv=0.15,0.3,0.45,0.6", f"push_direction_deg={DIRECTIONS}", f"push_fraction={PHASES}"),),
+        what="pushes in 8 directions",
+        presets=("flat",),
     ),
     Family(
         "friction",
@@ -167,6 +179,8 @@ def run_all(
         base = EpisodeConfig(preset=preset, overrides=dict(overrides), robot=robot)
         results[preset] = {}
         for family in families:
+            if family.presets and preset not in family.presets:
+                continue
             for i, grid in enumerate(family.grids):
                 axes = [parse_axis(a) for a in grid]
                 trials = build_grid(base, axes, family.seeds)

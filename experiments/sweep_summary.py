@@ -20,6 +20,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from experiments.trials import PUSH_VELOCITY_AXES, push_velocity
+
 DIRECTION_STEP = 45.0  # deg, push directions are binned to this
 POSITION_AXES = ("push_step", "push_fraction")
 MARGINS = ("friction_margin_p05", "com_error_rms", "landing_error_max", "slip_events")
@@ -106,7 +108,7 @@ def _push_directions(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     by_dir: dict[float, dict[float, list[bool]]] = defaultdict(lambda: defaultdict(list))
     for r in records:
         a = r["axes"]
-        dvx, dvy = _float(a.get("push_dvx", 0.0)) or 0.0, _float(a.get("push_dvy", 0.0)) or 0.0
+        dvx, dvy = push_velocity(a)
         mag = math.hypot(dvx, dvy)
         if mag == 0:
             continue
@@ -165,7 +167,7 @@ def summarise(records: Sequence[Mapping[str, Any]], axes: Sequence[str], nominal
         },
         "per_axis": per_axis,
         "pairs": pairs,
-        "push_directions": _push_directions(records) if {"push_dvx", "push_dvy"} & set(axes) else {},
+        "push_directions": _push_directions(records) if set(PUSH_VELOCITY_AXES) & set(axes) else {},
         "failures": dict(failures),
         "nominal": {k: value_key(v) for k, v in nominal.items()},
     }

@@ -4,6 +4,9 @@ An axis is ``NAME=V1,V2,...``. Perturbation axes (:data:`PERTURBATION_AXES`) set
 :class:`experiments.perturbations.Perturbations`; ``push_dvx``/``push_dvy``/``push_step``/
 ``push_fraction`` describe one push per trial (at ``push_fraction`` of step ``push_step``'s single
 support; defaults ``DEFAULT_PUSH_STEP`` and ``DEFAULT_PUSH_FRACTION``; no push while both dv are 0);
+``push_dv`` (m/s, >= 0) and ``push_direction_deg`` (0 forward, 90 to the left) give the same push
+in polar form (:func:`push_velocity`), so that a grid spans directions between the axes at equal
+magnitudes; a grid uses one form or the other;
 ``controller.NAME`` sweeps a number of the whole-body controller's settings
 (:func:`controller_fields`, e.g. ``controller.friction_safety``); ``friction`` and any other name
 are ``--set`` keys of the preset or spec (checked when the grid is built). The grid is the
@@ -36,7 +39,10 @@ from experiments.perturbations import Perturbations, PushSpec
 from planner.presets import PRESETS, PresetParams, fit
 from planner.spec import parse_value
 
-PUSH_AXES = ("push_dvx", "push_dvy", "push_step", "push_fraction")
+PUSH_AXES = ("push_dvx", "push_dvy", "push_dv", "push_direction_deg", "push_step", "push_fraction")
+_CARTESIAN, _POLAR = ("push_dvx", "push_dvy"), ("push_dv", "push_direction_deg")
+PUSH_VELOCITY_AXES = (*_CARTESIAN, *_POLAR)  # the axes a push's velocity comes from
+_ROUND = 12  # decimals a polar push's components keep (cos 90 deg is 6e-17, not 0)
 PERTURBATION_AXES = (
     "mass_error",
     "com_offset",
@@ -120,7 +126,7 @@ def nominal_value(axis: Axis, base: EpisodeConfig) -> Any:
     resolved spec's field, e.g. ``friction`` or ``swing.touchdown_speed``; ``None`` when there is
     neither).
     """
-    if axis.name in ("push_dvx", "push_dvy"):
+    if axis.name in PUSH_VELOCITY_AXES:
         return 0.0
     if axis.name == "push_step":
         return DEFAULT_PUSH_STEP
@@ -160,6 +166,18 @@ class Trial:
     hash: str | None = field(default=None, compare=False)
 
 
+def push_velocity(values: Mapping[str, Any]) -> tuple[float, float]:
+    """The push (dvx, dvy), m/s, of a grid point's axis values: ``push_dvx`` and ``push_dvy``, or
+    ``push_dv`` (cos a, sin a) with a = ``push_direction_deg`` in radians (components rounded to
+    :data:`_ROUND` decimals, so a polar push along an axis is that axis's push).
+    """
+    if any(k in values for k in _POLAR):
+        dv = float(values.get("push_dv", 0.0))
+        a = math.radians(float(values.get("push_direction_deg", 0.0)))
+        return round(dv * math.cos(a), _ROUND) + 0.0, round(dv * math.sin(a), _ROUND) + 0.0
+    return float(values.get("push_dvx", 0.0)), float(values.get("push_dvy", 0.0))
+
+
 def episode_of(base: EpisodeConfig, values: Mapping[str, Any], seed: int) -> EpisodeConfig:
     """The episode of one grid point.
 
@@ -170,8 +188,7 @@ def episode_of(base: EpisodeConfig, values: Mapping[str, Any], seed: int) -> Epi
     changes = {k: v for k, v in values.items() if k in PERTURBATION_AXES}
     if changes:
         pert = replace(pert, **changes)
-    dvx = float(values.get("push_dvx", 0.0))
-    dvy = float(values.get("push_dvy", 0.0))
+    dvx, dvy = push_velocity(values)
     if dvx or dvy:
         push = PushSpec(
             (dvx, dvy),
@@ -209,6 +226,17 @@ def build_grid(base: EpisodeConfig, axes: Sequence[Axis], seeds: int) -> list[Tr
     names = [a.name for a in axes]
     if len(set(names)) != len(names):
         raise ConfigError(f"--axis: an axis given twice in {names}")
+    if set(names) & set(_CARTESIAN) and set(names) & set(_POLAR):
+        raise ConfigError(
+            f"--axis: {sorted(set(names) & set(PUSH_VELOCITY_AXES))} mixes the two forms of a push; "
+            "give push_dvx/push_dvy or push_dv/push_direction_deg"
+        )
+    for a in axes:
+        if a.name == "push_dv" and min(a.values) < 0:
+            raise ConfigError(
+                f"--axis push_dv: {min(a.values)!r} is negative; expected magnitudes >= 0 m/s "
+                "(the direction is push_direction_deg)"
+            )
     size = math.prod(len(a.values) for a in axes) * seeds
     if size > MAX_TRIALS:
         raise ConfigError(f"the grid has {size} trials; at most {MAX_TRIALS} (check the axes)")

@@ -102,6 +102,31 @@ def test_the_summary_finds_the_largest_push_survived_in_each_direction() -> None
     assert s["pairs"]["push_dvx x push_dvy"]["rate"][0][0] == 0.0  # dvy -0.3 failed
 
 
+def test_a_push_given_by_magnitude_and_direction_is_the_cartesian_push() -> None:
+    polar = build_grid(BASE, [parse_axis("push_dv=0.3"), parse_axis("push_direction_deg=90,135")], seeds=1)
+    (cartesian,) = [t for t in build_grid(BASE, [parse_axis("push_dvy=0.3")], seeds=1) if not t.baseline]
+    left, back_left = [t for t in polar if not t.baseline]
+    assert left.config.perturbations.pushes[0].dv == (0.0, 0.3)  # cos 90 deg rounded to 0
+    assert left.hash == cartesian.hash  # the same episode, so a resumed sweep runs it once
+    dvx, dvy = back_left.config.perturbations.pushes[0].dv
+    assert dvx == pytest.approx(-0.3 / 2**0.5, abs=1e-12) and dvy == pytest.approx(0.3 / 2**0.5, abs=1e-12)
+    (baseline,) = [t for t in polar if t.baseline]
+    assert baseline.config.perturbations.pushes == ()
+    with pytest.raises(ConfigError, match="mixes the two forms"):
+        build_grid(BASE, [parse_axis("push_dv=0.3"), parse_axis("push_dvx=0.1")], seeds=1)
+    with pytest.raises(ConfigError, match="negative"):
+        build_grid(BASE, [parse_axis("push_dv=-0.3")], seeds=1)
+
+
+def test_the_summary_bins_polar_pushes_by_direction() -> None:
+    records = [_record({"push_dv": 0.0, "push_direction_deg": 0.0}, True, baseline=True)]
+    for dv, deg, ok in [(0.3, 45, True), (0.6, 45, False), (0.3, 225, False), (0.6, 225, False)]:
+        records.append(_record({"push_dv": dv, "push_direction_deg": deg}, ok))
+    s = summarise(records, ["push_dv", "push_direction_deg"], {"push_dv": 0.0, "push_direction_deg": 0.0})
+    assert s["push_directions"]["45"] == {"largest_survived": 0.3, "smallest_failed": 0.6}
+    assert s["push_directions"]["225"] == {"largest_survived": None, "smallest_failed": 0.3}
+
+
 def test_the_sweep_command_writes_its_files_resumes_and_ray_gives_identical_records(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -248,3 +273,13 @@ def test_a_family_compares_only_its_own_axes() -> None:
         Family("f", (("friction=0.3,0.4", "controller.qp_fallback=0,1"),), compare="controller.qp_fallback")  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="compare"):
         Family("f", (("friction=0.3,0.4",),), compare=("controller.qp_fallback",))
+
+
+def test_a_family_for_some_presets_is_not_run_on_the_others(tmp_path: Path) -> None:
+    from experiments import robustness
+    from models.robot import DEFAULT_ROBOT
+
+    (family,) = [f for f in robustness.FAMILIES if f.name == "push_directions"]
+    assert family.presets == ("flat",)
+    results, stopped = robustness.run_all(tmp_path, ["slope"], [family], {}, DEFAULT_ROBOT, executor="process", jobs=1)
+    assert results == {"slope": {}} and not stopped and not (tmp_path / "slope").exists()
