@@ -373,8 +373,9 @@ class StepAdjuster:
         end = np.zeros(3)
         end[self.axis] = tgt[self.axis] - hold.position[self.axis]
         end[2] = tgt[2] - hold.position[2]
+        sw_spec = self.plan.spec.swing
         profile = horizontal_profile(
-            np.array([t]), previous.lift_time, hold.land_time, self.plan.spec.swing.lift_fraction
+            np.array([t]), previous.lift_time, hold.land_time, sw_spec.lift_fraction, sw_spec.land_fraction
         )
         s, ds, dds = (float(v[0]) for v in profile)
         d = end - start

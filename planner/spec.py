@@ -90,6 +90,9 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
     touchdown_speed = 0.0          # m/s downward at the planned landing (0: land at rest)
     down_apex_share = 0.5          # share of a swing onto a lower board at which the foot is
                                    # at its apex (later: it descends at the end)
+    land_fraction = 0.15           # share of the swing spent descending after moving horizontally
+                                   # (default: lift_fraction; more keeps the sole above unknown
+                                   # bumps until it is over its foothold)
 
     [integrator]
     method = "exact"               # "exact" (closed form / spectral) or "paper" (Eqs. 15-17)
@@ -258,6 +261,12 @@ class SwingSpec:
         down_apex_share: share of the swing at which a foot landing lower than it lifted is at
             its apex (0.5: mid-swing, as every other swing; later keeps the foot high, nearer the
             hip, while the stance heel is still down, and descends faster at the end).
+        land_fraction: share of the swing time at its landing end spent moving vertically only
+            (``None``: ``lift_fraction``, the paper's symmetric swing). Larger, the sole is higher
+            above its foothold where its horizontal motion ends, by at least ``clearance`` times
+            s(land_fraction / (1 - descent start)) (s the min-jerk profile; 25 mm at 0.25 with
+            the defaults): the margin a swing keeps for terrain the planner does not know
+            (:mod:`planner.swing`).
     """
 
     clearance: float = 0.05
@@ -266,6 +275,7 @@ class SwingSpec:
     lift_fraction: float = 0.15
     touchdown_speed: float = 0.0
     down_apex_share: float = 0.5
+    land_fraction: float | None = None
 
 
 @dataclass(frozen=True)
@@ -685,6 +695,9 @@ def spec_from_dict(raw: Mapping[str, Any], source: str = "") -> GaitSpec:
         touchdown_speed=r.number(t, "touchdown_speed", "swing", d_sw.touchdown_speed, lo=0.0, hi=1.0, unit="m/s"),
         down_apex_share=r.number(
             t, "down_apex_share", "swing", d_sw.down_apex_share, lo=MIN_APEX_SHARE, hi=1.0 - MIN_APEX_SHARE
+        ),
+        land_fraction=(
+            r.number(t, "land_fraction", "swing", lo=0.0, hi=0.5, hi_open=True) if "land_fraction" in t else None
         ),
     )
 
@@ -1106,11 +1119,13 @@ def spec_to_dict(spec: GaitSpec) -> dict[str, Any]:
         "start": stance(spec.start),
         "stop": stance(spec.stop),
         "lateral": {f.name: getattr(spec.lateral, f.name) for f in fields(spec.lateral)},
-        # down_apex_share only off its default, so that a spec without it writes as before
+        # down_apex_share and land_fraction only off their defaults, so that a spec without them
+        # writes as before
         "swing": {
             f.name: getattr(spec.swing, f.name)
             for f in fields(spec.swing)
-            if f.name != "down_apex_share" or spec.swing.down_apex_share != SwingSpec().down_apex_share
+            if f.name not in ("down_apex_share", "land_fraction")
+            or getattr(spec.swing, f.name) != getattr(SwingSpec(), f.name)
         },
         "integrator": {"method": spec.integrator.method, "epsilon": spec.integrator.epsilon},
     }

@@ -5,8 +5,14 @@ between the footholds.
 The swing lasts T from lift-off at t0. With tau = (t - t0) / T:
 
 * horizontally the foot follows a minimum-jerk profile s(r) = 10 r^3 - 15 r^4 + 6 r^5 with
-  r = (tau - a) / (1 - 2 a), so it moves vertically only during the first and last ``a`` =
-  ``lift_fraction`` of the swing;
+  r = (tau - a) / (1 - a - b), so it moves vertically only during the first ``a`` =
+  ``lift_fraction`` and the last ``b`` = ``land_fraction`` (default a) of the swing; a larger b
+  keeps the sole higher above its foothold where its horizontal motion ends (by at least
+  ``clearance`` s(b / (1 - descent start)): 25 mm at b = 0.25 with the defaults), so that a bump
+  the planner does not know meets the sole over its foothold, not short of it (``flat`` with
+  10 mm of unknown noise, seed 6: ``lift_fraction`` 0 ends the horizontal motion at the
+  landing, the sole's toe met a bump 8 cm short of the foothold 77 ms before the planned landing,
+  and the walk fell at step 4);
 * vertically it rises from the lift-off height to an apex height A over the first half with the
   same profile, and descends to the landing height over the second half (C2 at the apex); onto a
   lower board the apex is at the share ``down_apex_share`` of the swing instead of a half (the
@@ -90,15 +96,17 @@ def min_jerk(r: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
 
 
 def horizontal_profile(
-    t: FloatArray, t0: float, t1: float, lift_fraction: float
+    t: FloatArray, t0: float, t1: float, lift_fraction: float, land_fraction: float | None = None
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """s(t), ds/dt, d2s/dt2 of a swing's horizontal min-jerk profile (module docstring): from 0 at
-    t0 + a T to 1 at t1 - a T, with T = t1 - t0 and a = ``lift_fraction``; constant outside.
+    t0 + a T to 1 at t1 - b T, with T = t1 - t0, a = ``lift_fraction`` and b = ``land_fraction``
+    (``None``: a); constant outside.
     """
     dur = t1 - t0
     a = lift_fraction
-    span = (1.0 - 2.0 * a) * dur
-    s, ds, dds = min_jerk(((t - t0) / dur - a) / (1.0 - 2.0 * a))
+    ends = 2.0 * a if land_fraction is None else a + land_fraction  # 2 a as before when symmetric
+    span = (1.0 - ends) * dur
+    s, ds, dds = min_jerk(((t - t0) / dur - a) / (1.0 - ends))
     return s, ds / span, dds / span**2
 
 
@@ -117,6 +125,7 @@ class Swing:
     touchdown_speed: float = 0.0
     apex_share: float = 0.5
     descent_share: float | None = None
+    land_fraction: float | None = None
 
     def __post_init__(self) -> None:
         if self.descent_share is not None and not (self.apex_share <= self.descent_share < 1.0):
@@ -141,7 +150,7 @@ class Swing:
         return up, arg, np.where(up, a, 1.0 - f)
 
     def _horizontal(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        return horizontal_profile(t, self.t0, self.t1, self.lift_fraction)
+        return horizontal_profile(t, self.t0, self.t1, self.lift_fraction, self.land_fraction)
 
     def _vertical(self, t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         dur = self.t1 - self.t0
@@ -280,17 +289,19 @@ def plan_swing(
             apex = _apex(ends, terrain, settings, share, down)
             if apex <= fastest + APEX_TOLERANCE:  # the last share, 1/2, is the fastest rise itself
                 break
-        return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share, down)
+        return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share, down, settings.land_fraction)
     share = down if p1[2] < p0[2] else 0.5  # an earlier apex onto a lower board needs no hold
     apex = _apex(ends, terrain, settings, share, share)
-    return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share)
+    return Swing(
+        *ends, apex, settings.lift_fraction, settings.touchdown_speed, share, land_fraction=settings.land_fraction
+    )
 
 
 def _apex(ends: _Ends, terrain: Terrain, settings: SwingSpec, share: float, descent: float) -> float:
     """The least apex height of the swing between ``ends`` that reaches it at ``share`` of the
     swing and starts its descent at ``descent`` (module docstring).
     """
-    trial = Swing(*ends, 0.0, settings.lift_fraction, 0.0, share, descent)
+    trial = Swing(*ends, 0.0, settings.lift_fraction, 0.0, share, descent, settings.land_fraction)
     p0, p1 = np.array(ends[0]), np.array(ends[1])
     t0, t1 = ends[4], ends[5]
     apex = max(p0[2], p1[2]) + settings.clearance

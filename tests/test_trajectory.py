@@ -364,3 +364,43 @@ def test_a_swing_onto_a_board_that_slopes_down_from_its_riser_clears_the_riser()
     assert np.all((points[..., 2] - ground)[on] >= need[on] - 1e-3)  # to the planner's sampling
     front = (points[:, -1, 0] > 0.3) & (points[:, -1, 0] < 0.35)  # a front corner just past the riser
     assert np.any(front & descending)
+
+
+def test_a_landing_share_keeps_the_sole_above_its_foothold_until_it_is_over_it():
+    """swing.land_fraction b: the horizontal motion is complete at 1 - b of the swing, where the
+    sole is at least clearance s(b / (1 - 1/2)) above the landing foothold (25 mm at b = 0.25 and
+    5 cm of clearance over flat ground), and it then descends vertically; with b equal to the
+    lift-off share the swing is the symmetric one, bitwise.
+    """
+    from planner.spec import SwingSpec
+    from planner.swing import min_jerk, plan_swing
+    from planner.terrain import Terrain
+
+    p0, p1, q = np.array([0.0, 0.1, 0.0]), np.array([0.6, 0.1, 0.0]), np.array([1.0, 0.0, 0.0, 0.0])
+    t = np.linspace(0.0, 0.5, 5001)
+    terrain = Terrain(())
+    late = plan_swing(p0, q, p1, q, 0.0, 0.5, terrain, SwingSpec(lift_fraction=0.0, land_fraction=0.25)).evaluate(t)
+    early = plan_swing(p0, q, p1, q, 0.0, 0.5, terrain, SwingSpec(lift_fraction=0.0)).evaluate(t)
+    over = t >= 0.375  # the last quarter: over the foothold, descending vertically
+    np.testing.assert_allclose(late["position"][over, :2], np.broadcast_to(p1[:2], (over.sum(), 2)), atol=1e-12)
+    assert late["position"][np.searchsorted(t, 0.375), 2] >= 0.05 * float(min_jerk(np.array([0.5]))[0][0]) - 1e-12
+    assert late["position"][np.searchsorted(t, 0.375), 2] == pytest.approx(0.025, abs=1e-9)
+    # the symmetric swing ends its horizontal motion at the landing: 3 cm short of the foothold
+    # its sole is 14 mm up, the late one's 46 mm
+    z_at = lambda ev, x: ev["position"][np.flatnonzero(ev["position"][:, 0] >= x)[0], 2]  # noqa: E731
+    assert z_at(early, 0.57) < 0.015 and z_at(late, 0.57) > 0.045
+    same = plan_swing(p0, q, p1, q, 0.0, 0.5, terrain, SwingSpec(lift_fraction=0.15, land_fraction=0.15)).evaluate(t)
+    sym = plan_swing(p0, q, p1, q, 0.0, 0.5, terrain, SwingSpec(lift_fraction=0.15)).evaluate(t)
+    for key in sym:
+        np.testing.assert_array_equal(same[key], sym[key])
+
+
+def test_the_land_fraction_is_a_checked_spec_field_written_only_when_given():
+    from planner.spec import SpecError, spec_from_dict, spec_to_dict
+
+    base = spec_to_dict(build_preset("flat"))
+    assert "land_fraction" not in base["swing"] and build_preset("flat").swing.land_fraction is None
+    late = spec_from_dict({**base, "swing": {**base["swing"], "land_fraction": 0.25}})
+    assert late.swing.land_fraction == 0.25 and spec_from_dict(spec_to_dict(late)) == late
+    with pytest.raises(SpecError, match=r"swing\.land_fraction"):
+        spec_from_dict({**base, "swing": {**base["swing"], "land_fraction": 0.5}})
