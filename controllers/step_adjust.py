@@ -107,7 +107,9 @@ class StepAdjustConfig:
 
     period: float = 0.01
     freeze: float = 0.8
-    max_shift: float = 0.2
+    max_shift: float = 0.35  # a 0.3 m/s sideways push early in single support needs 0.30 m (the
+    # capture of Eq. 18 from 0.35 s out, less the ankle's 25 mm); 0.2 left flat at 9 and slope at 8
+    # of issue 12's 16 pushes, 0.35 at 11 and 10 (the same pushes of 0.15 m/s all walked with both)
     sagittal_max_shift: float = 0.1
     cop_fraction: float = 0.5
     blend: float = 0.1
