@@ -266,6 +266,27 @@ def test_replanning_survives_a_lateral_push_that_the_clock_does_not() -> None:
     assert moved and moved[-1].axis == "y" and moved[-1].new > moved[-1].planned  # pushed to +y, stepped to +y
 
 
+@pytest.mark.slow
+def test_an_early_push_needs_the_larger_lateral_move() -> None:
+    """flat, Δv_y = +0.3 m/s at 1/8 of step 2's single support: the replanned foothold needs about
+    0.3 m; moves of at most 0.2 m fall at step 6, the default 0.35 m walks every step.
+    """
+    push = PushSpec((0.0, 0.3), step=2, fraction=0.125)
+
+    def walk(max_shift: float):
+        controller = WBCConfig(lateral_replan=1.0, step_adjust=StepAdjustConfig(max_shift=max_shift))
+        return run_episode(
+            EpisodeConfig(preset="flat", perturbations=Perturbations(pushes=(push,)), controller=controller)
+        )
+
+    assert StepAdjustConfig().max_shift == 0.35
+    short = walk(0.2)
+    assert short.metrics.fell and short.metrics.steps_completed < short.metrics.steps_planned
+    far = walk(0.35)
+    assert far.survived, far.failure
+    assert far.metrics.foothold_shift_max is not None and far.metrics.foothold_shift_max > 0.2
+
+
 def test_a_sagittal_move_keeps_the_sole_flush_on_its_board() -> None:
     """On 0.35 m boards with rises of up to 3 cm, a foothold may move only as far as heel, centre
     and toe stay on its board's plane: about 0.175 - 0.12 m each way where the neighbour is higher
