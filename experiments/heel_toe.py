@@ -22,8 +22,9 @@ fitted to the legs' band (``reach.surface_fit = "band"``), the hips placed by th
 point-mass ZMP up to 20-70 mm outside the feet) and a 0.65 s start (the first launch from rest is
 gentler), with each case's own extras (:attr:`Case.heel_toe`: on flat 0.6 m steps the start
 stance's rear foot three quarters of a step back, a shorter start where the first apex is near;
-on the paper's terrain :data:`INCLINED_EXTRAS`). ``inclined_level`` is ``inclined`` with level
-boards (``tilt_deg = 0``), the same rises and steps: what the 10 deg rolls cost.
+on the paper's terrain :data:`INCLINED_EXTRAS`; onto Table I's board :data:`MOCAP_EXTRAS`).
+``inclined_level`` is ``inclined`` with level boards (``tilt_deg = 0``), the same rises and steps:
+what the 10 deg rolls cost.
 """
 
 from __future__ import annotations
@@ -79,6 +80,20 @@ INCLINED_EXTRAS = (
     ("lift_fraction", "0"),
 )
 
+# Table I's 0.385 m step up: the first swing rises mostly after it has passed under the hip (its
+# apex as late as 70 % of the swing, swing.up_apex_share; at mid-swing its knee folded to 146 deg
+# against the 137.5 deg joint) and moves forward from lift-off (lift_fraction 0: 135 deg, 137 with
+# the preset's 0.15), the first stance's heel lifts 0.1 m before the CoM is over its toes
+# (steps[0].rocker_lead: the stance leg lifts the hip over the folding swing leg; with that lead
+# on every step the toe pivots braked the CoM on the board's ramp down and the walk fell at step
+# 2), and 30 mm of leg slack as on the paper's terrain
+MOCAP_EXTRAS = (
+    ("reach.margin", "0.03"),
+    ("lift_fraction", "0"),
+    ("swing.up_apex_share", "0.7"),
+    ("steps[0].rocker_lead", "0.1"),
+)
+
 
 @dataclass(frozen=True)
 class Case:
@@ -124,7 +139,7 @@ CASES = (
         "3 cm rises at 0.35 m steps: every target",
         random_terrain=True,
     ),
-    Case("mocap_board", "mocap_board", (), (("reach.margin", "0.03"),), "Table I's board: every target"),
+    Case("mocap_board", "mocap_board", (), MOCAP_EXTRAS, "Table I's board: every target"),
     Case(
         "flat_0.7",
         "flat",
@@ -254,6 +269,12 @@ def _sets(pairs: Sequence[tuple[str, str]]) -> str:
     return ", ".join(f"{k}={v}" for k, v in pairs) or "as the preset"
 
 
+def _extras(c: Case) -> str:
+    """The case's heel-to-toe extras, as the doc lists them."""
+    parts = [f"`{k}={v}`" for k, v in c.heel_toe]
+    return f"; heel-to-toe extras: {', '.join(parts)}" if parts else ""
+
+
 def write_doc(doc: Path, root: Path, cases: Sequence[Case], seeds: int, command: str) -> list[str]:
     """Write the section's document; returns its table."""
     rows = table(root, cases, seeds)
@@ -264,7 +285,7 @@ def write_doc(doc: Path, root: Path, cases: Sequence[Case], seeds: int, command:
         "",
         "What each case must show:",
         "",
-        *[f"- **{c.name}** (`{c.preset}`, {_sets(c.overrides)}): {c.target}" for c in cases],
+        *[f"- **{c.name}** (`{c.preset}`, {_sets(c.overrides)}): {c.target}{_extras(c)}" for c in cases],
         "",
         "`today`: the preset as the planner builds it today, the default controller. `heel_toe`: plus "
         + ", ".join(f"`{k}={v}`" for k, v in HEEL_TOE)

@@ -139,7 +139,8 @@ class _Planner:
     def rockers(self, k: int, y: float) -> tuple[Rocker | None, Rocker | None]:
         """Step k's heel and toe rockers (``reach.rockers``, :class:`planner.motion.Rocker`): the
         pivot is the edge's midpoint while the CoM is behind the heel edge or past the toe edge
-        (moved ``rocker_lead`` inside the edge: the heel lifts before the CoM is over the toes).
+        (moved ``rocker_lead`` inside the edge: the heel lifts before the CoM is over the toes;
+        ``steps[k].rocker_lead``, where given, for step k's toe and step k+1's heel).
 
         Rockers come in pairs across every transition, step k's toe with step k+1's heel, so that
         the two halves of the phase curves around it stay alike (a toe rocker alone slows the
@@ -155,14 +156,19 @@ class _Planner:
         axis = matrices_from_quats(self.terrain.foot_quat(self.xs[k], y)[None])[0][:, 0]
         z = self.cop_z(k, y)
 
-        def at(edge: float) -> Rocker:
+        def lead_after(j: int) -> float:
+            # the lead of the rocker pair across the transition after step j
+            own = self.spec.steps[j].rocker_lead
+            return r.rocker_lead if own is None else own
+
+        def at(edge: float, lead_m: float) -> Rocker:
             x_e = self.xs[k] + edge * float(axis[0])
-            # the pivot moves rocker_lead inside the edge along the sole (its x on a pitched sole)
-            lead = math.copysign(r.rocker_lead, edge) * float(axis[0])
+            # the pivot moves the lead inside the edge along the sole (its x on a pitched sole)
+            lead = math.copysign(lead_m, edge) * float(axis[0])
             return Rocker(x_e - lead, x_e, z + edge * float(axis[2]))
 
-        heel = at(-r.heel) if k > 0 else None
-        toe = at(r.toe) if k < len(self.xs) - 1 else None
+        heel = at(-r.heel, lead_after(k - 1)) if k > 0 else None
+        toe = at(r.toe, lead_after(k)) if k < len(self.xs) - 1 else None
         return heel, toe
 
     # -- the sagittal + lateral sweep --------------------------------------------------------

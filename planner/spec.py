@@ -90,6 +90,8 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
     touchdown_speed = 0.0          # m/s downward at the planned landing (0: land at rest)
     down_apex_share = 0.5          # share of a swing onto a lower board at which the foot is
                                    # at its apex (later: it descends at the end)
+    up_apex_share = 0.5            # the latest share of a swing onto a higher board at which
+                                   # the foot may be at its apex (later: it rises ahead of the hip)
     land_fraction = 0.15           # share of the swing spent descending after moving horizontally
                                    # (default: lift_fraction; more keeps the sole above unknown
                                    # bumps until it is over its foothold)
@@ -116,6 +118,8 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
     roll_deg = 0.0                 # positive raises the +y side (omit with [[terrain]])
     pitch_deg = 0.0                # positive raises the +x side (omit with [[terrain]])
     foot = "right"                 # optional; first is "right" by default, sides alternate
+    rocker_lead = 0.1              # optional, m: reach.rocker_lead for this step's toe rocker
+                                   # and the next step's heel rocker (with reach.rockers)
 """
 
 from __future__ import annotations
@@ -164,6 +168,11 @@ class StepSpec:
             read from explicit terrain.
         pitch: tilt about y, rad (positive raises the +x side); ``None`` as for roll.
         foot: which foot stands on this foothold.
+        rocker_lead: ``reach.rocker_lead`` for this step's toe rocker and the next step's heel
+            rocker (the pair across the transition after this step, :mod:`planner.pipeline`), m;
+            ``None``: ``reach.rocker_lead``. A person stepping up high rises on the stance toes
+            early, which lifts the hip over the swing leg folding past the riser (Table I's
+            0.385 m step up: its first stance).
     """
 
     x: float
@@ -173,6 +182,7 @@ class StepSpec:
     roll: float | None
     pitch: float | None
     foot: Side
+    rocker_lead: float | None = None
 
 
 @dataclass(frozen=True)
@@ -261,6 +271,12 @@ class SwingSpec:
         down_apex_share: share of the swing at which a foot landing lower than it lifted is at
             its apex (0.5: mid-swing, as every other swing; later keeps the foot high, nearer the
             hip, while the stance heel is still down, and descends faster at the end).
+        up_apex_share: the latest share of the swing at which a foot landing higher than it
+            lifted may be at its apex (0.5: mid-swing). Later, the foot rises mostly after it
+            has passed under the hip, where its knee would otherwise fold furthest (Table I's
+            0.385 m step up); the share used is the latest one whose apex is at most
+            :data:`planner.swing.UP_APEX_TOLERANCE` above the mid-swing one (a riser just ahead
+            of the lift-off foothold makes a later apex much higher: that swing stays at 1/2).
         land_fraction: share of the swing time at its landing end spent moving vertically only
             (``None``: ``lift_fraction``, the paper's symmetric swing). Larger, the sole is higher
             above its foothold where its horizontal motion ends, by at least ``clearance`` times
@@ -276,6 +292,7 @@ class SwingSpec:
     touchdown_speed: float = 0.0
     down_apex_share: float = 0.5
     land_fraction: float | None = None
+    up_apex_share: float | None = None
 
 
 @dataclass(frozen=True)
@@ -631,7 +648,7 @@ SPEC_KEYS = (
     "com_surface",
     "reach",
 )
-_STEP_KEYS = ("x", "z", "y", "apex_velocity", "roll_deg", "pitch_deg", "foot")
+_STEP_KEYS = ("x", "z", "y", "apex_velocity", "roll_deg", "pitch_deg", "foot", "rocker_lead")
 _STANCE_KEYS = ("foot_x", "foot_y", "duration", "hold")
 _MAX_HOLD = 60.0  # s
 _MAX_STANCE_DURATION = 60.0  # s
@@ -699,6 +716,11 @@ def spec_from_dict(raw: Mapping[str, Any], source: str = "") -> GaitSpec:
         land_fraction=(
             r.number(t, "land_fraction", "swing", lo=0.0, hi=0.5, hi_open=True) if "land_fraction" in t else None
         ),
+        up_apex_share=(
+            r.number(t, "up_apex_share", "swing", lo=MIN_APEX_SHARE, hi=1.0 - MIN_APEX_SHARE)
+            if "up_apex_share" in t
+            else None
+        ),
     )
 
     t = r.table(raw, "integrator", "integrator")
@@ -732,6 +754,18 @@ def spec_from_dict(raw: Mapping[str, Any], source: str = "") -> GaitSpec:
     if reach is not None and reach.rockers and method != "exact":
         r.problem("reach.rockers", True, 'false with integrator.method = "paper"', 'use integrator.method = "exact"')
     steps = _read_steps(r, raw, explicit_terrain=bool(terrain))
+    for i, st in enumerate(steps):
+        if st.rocker_lead is None:
+            continue
+        if reach is None or not reach.rockers:
+            r.problem(f"steps[{i}].rocker_lead", st.rocker_lead, "no value without reach.rockers = true", "remove it")
+        elif st.rocker_lead >= min(reach.toe, reach.heel):
+            r.problem(
+                f"steps[{i}].rocker_lead",
+                st.rocker_lead,
+                f"less than reach.toe and reach.heel (min {min(reach.toe, reach.heel):g} m)",
+                "the pivot moves inside the sole",
+            )
     if steps and start.foot_x is not None and start.foot_x >= steps[0].x:
         r.problem(
             "start.foot_x",
@@ -967,6 +1001,7 @@ def _read_steps(r: _Reader, raw: Mapping[str, Any], explicit_terrain: bool) -> t
                 "the first step's lateral foothold must be given; later ones may be searched",
             )
         v = r.number(t, "apex_velocity", path, lo=0.0, hi=MAX_APEX_VELOCITY, lo_open=True, unit="m/s")
+        lead = r.number(t, "rocker_lead", path, lo=0.0, hi=MAX_REACH_LENGTH, unit="m") if "rocker_lead" in t else None
         side_raw = t.get("foot", MISSING)
         if side_raw is MISSING:
             side = Side.RIGHT if prev_side is None else prev_side.other
@@ -998,7 +1033,7 @@ def _read_steps(r: _Reader, raw: Mapping[str, Any], explicit_terrain: bool) -> t
             and v is not None
             and (explicit_terrain or (z is not None and roll is not None and pitch is not None))
         ):
-            out.append(StepSpec(x=x, z=z, y=y, apex_velocity=v, roll=roll, pitch=pitch, foot=side))
+            out.append(StepSpec(x=x, z=z, y=y, apex_velocity=v, roll=roll, pitch=pitch, foot=side, rocker_lead=lead))
     return tuple(out)
 
 
@@ -1119,12 +1154,12 @@ def spec_to_dict(spec: GaitSpec) -> dict[str, Any]:
         "start": stance(spec.start),
         "stop": stance(spec.stop),
         "lateral": {f.name: getattr(spec.lateral, f.name) for f in fields(spec.lateral)},
-        # down_apex_share and land_fraction only off their defaults, so that a spec without them
-        # writes as before
+        # down_apex_share, land_fraction and up_apex_share only off their defaults, so that a spec
+        # without them writes as before
         "swing": {
             f.name: getattr(spec.swing, f.name)
             for f in fields(spec.swing)
-            if f.name not in ("down_apex_share", "land_fraction")
+            if f.name not in ("down_apex_share", "land_fraction", "up_apex_share")
             or getattr(spec.swing, f.name) != getattr(SwingSpec(), f.name)
         },
         "integrator": {"method": spec.integrator.method, "epsilon": spec.integrator.epsilon},
@@ -1169,6 +1204,7 @@ def spec_to_dict(spec: GaitSpec) -> dict[str, Any]:
                 "roll_deg": deg(s.roll),
                 "pitch_deg": deg(s.pitch),
                 "foot": s.foot.value,
+                "rocker_lead": s.rocker_lead,
             }
         )
         for s in spec.steps

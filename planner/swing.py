@@ -20,7 +20,14 @@ The swing lasts T from lift-off at t0. With tau = (t - t0) / T:
   between would make so late an apex higher (a late apex rises slowly past it: 0.67 m above
   lift-off over a 0.19 m board at 0.65 with ``lift_fraction`` 0, the swing knee then at its
   flexion limit), the rise ends earlier and the foot holds its apex height until the descent
-  starts at that share (:func:`plan_swing`; C2 at both ends of the hold). With a
+  starts at that share (:func:`plan_swing`; C2 at both ends of the hold). Onto a higher board
+  with ``up_apex_share`` given, the apex is at the latest of :data:`UP_SHARES` shares from
+  ``MIN_APEX_SHARE`` to it whose apex is within :data:`UP_APEX_TOLERANCE` of the least of
+  theirs: with the riser far ahead of the lift-off the foot rises mostly after it has passed
+  under the hip (Table I's first swing: a mid-swing apex under the hip folded its knee to 146
+  deg against the 137.5 deg joint; at 0.7 of the swing, 134 deg), with a riser just ahead it
+  rises early (the board's second swing: 0.5 m up by a third of the swing, where a mid-swing
+  apex would be 0.73 m high). With a
   touchdown speed v > 0 (``swing.touchdown_speed``; the paper's Fig. 5 lands at rest, v = 0) the
   descent is the quintic with z = A, z' = z'' = 0 at the apex and z = landing height, z' = -v,
   z'' = 0 at the planned landing: with sigma = (tau - a_z) / (1 - a_z) and h = (1 - a_z) T, a_z
@@ -62,7 +69,7 @@ from numpy.typing import NDArray
 
 from planner.errors import SwingError
 from planner.rotations import matrices_from_quats, quat_multiply, relative_rotation_vector
-from planner.spec import SwingSpec
+from planner.spec import MIN_APEX_SHARE, SwingSpec
 from planner.terrain import Board, Terrain
 
 FloatArray = NDArray[np.float64]
@@ -72,6 +79,8 @@ _GRID = (7, 3)  # points along x and y of the sole rectangle checked for obstacl
 OBSTACLE_TOLERANCE = 1e-4  # m above the reference board plane that makes terrain an obstacle
 DOWN_SHARES = 6  # apex shares tried onto a lower board, from down_apex_share to 1/2
 APEX_TOLERANCE = 0.005  # m a later apex may rise above a mid-swing one
+UP_SHARES = 11  # apex shares tried onto a higher board, from MIN_APEX_SHARE to up_apex_share
+UP_APEX_TOLERANCE = 0.015  # m above the least of their apexes the share used may have
 DESCENT_REFINE = 4  # the landing board's rule is sampled this many times finer than the obstacles'
 
 
@@ -276,7 +285,9 @@ def plan_swing(
     lower board with ``down_apex_share`` above 1/2 the descent starts at ``down_apex_share`` and
     the rise ends at the latest of :data:`DOWN_SHARES` shares from there down to 1/2 whose apex
     is within :data:`APEX_TOLERANCE` of the one a rise by 1/2 needs (the foot then holds its apex
-    height until the descent); a ``down_apex_share`` below 1/2 is the apex itself, no hold.
+    height until the descent); a ``down_apex_share`` below 1/2 is the apex itself, no hold. Onto
+    a higher board with ``up_apex_share`` given, the apex share is chosen as the module
+    docstring says (no hold).
 
     Raises:
         SwingError: an obstacle lies under the sole at lift-off or touchdown.
@@ -290,6 +301,16 @@ def plan_swing(
             if apex <= fastest + APEX_TOLERANCE:  # the last share, 1/2, is the fastest rise itself
                 break
         return Swing(*ends, apex, settings.lift_fraction, settings.touchdown_speed, share, down, settings.land_fraction)
+    up = settings.up_apex_share
+    if p1[2] > p0[2] and up is not None:
+        shares = np.linspace(MIN_APEX_SHARE, up, UP_SHARES).tolist()
+        apexes = [_apex(ends, terrain, settings, a, a) for a in shares]
+        least = min(apexes)
+        pairs = reversed(list(zip(shares, apexes, strict=True)))
+        share, apex = next((a, h) for a, h in pairs if h <= least + UP_APEX_TOLERANCE)  # the latest low enough
+        return Swing(
+            *ends, apex, settings.lift_fraction, settings.touchdown_speed, share, land_fraction=settings.land_fraction
+        )
     share = down if p1[2] < p0[2] else 0.5  # an earlier apex onto a lower board needs no hold
     apex = _apex(ends, terrain, settings, share, share)
     return Swing(

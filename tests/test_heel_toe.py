@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import planner
-from experiments.heel_toe import CASE_NAMES, Run
+from experiments.heel_toe import CASE_NAMES, HEEL_TOE, Run
 from planner.cli import main as planner_main
 from planner.plan import ContactMode
 from planner.presets import build_preset
@@ -323,17 +323,21 @@ def test_a_leg_folds_to_its_knee_limit_at_the_fold_length():
     assert knee_of(np.array([reach_length(r)]), r)[0] == pytest.approx(r.knee_min, abs=1e-9)
 
 
-# Table I's board with the heel-to-toe gait of experiments.heel_toe
+# Table I's board with the heel-to-toe gait of experiments.heel_toe, and with its swings peaking
+# at mid-swing and no early heel rise (the case before swing.up_apex_share and steps[0].rocker_lead)
 BOARD = Run(CASE_NAMES["mocap_board"], "heel_toe", 0).overrides()
+MIDSWING = {**dict(HEEL_TOE), "reach.margin": "0.03"}
 
 
 def test_the_check_flags_a_swinging_knee_folded_past_its_limit_and_the_band_lifts_the_hip_for_it():
     """Onto Table I's board the first swing crosses the 0.45 m riser under its hip: its knee
     folds past the 137.5 deg limit. The step report names it; the band fit's floor from the
     swinging leg lifts the CoM there (by 18 mm when measured) though not enough."""
-    folded = planner.plan(build_preset("mocap_board", overrides=BOARD))
+    folded = planner.plan(build_preset("mocap_board", overrides=MIDSWING))
     free = planner.plan(
-        build_preset("mocap_board", overrides={**BOARD, "reach.knee_flexion_deg": "179", "reach.knee_margin_deg": "0"})
+        build_preset(
+            "mocap_board", overrides={**MIDSWING, "reach.knee_flexion_deg": "179", "reach.knee_margin_deg": "0"}
+        )
     )
     r = folded.spec.reach
     first = folded.reach[0]
@@ -348,3 +352,20 @@ def test_the_check_flags_a_swinging_knee_folded_past_its_limit_and_the_band_lift
     assert passing(folded) > passing(free) + 0.01
     assert folded.reach[0].knee_flexion < free.reach[0].knee_flexion
     assert all(x.ok for x in folded.reach[2:])
+
+
+def test_on_table_i_board_a_late_apex_and_an_early_heel_rise_keep_every_leg_within_its_joints():
+    """The acceptance case's gait: the first swing peaks late (swing.up_apex_share 0.7) and the
+    first stance's heel lifts 0.1 m before the CoM is over its toes (steps[0].rocker_lead). Its
+    swinging knee then folds to within the 137.5 deg joint (146 deg at mid-swing, no early rise;
+    the previous test; 135 deg here), and every leg of every step keeps inside the joints' own limits (the
+    plan's 30 mm, 3 deg and 5 deg margins may be used up by a few mm or deg, as on inclined)."""
+    p = planner.plan(build_preset("mocap_board", overrides=BOARD))
+    r = p.spec.reach
+    assert p.spec.swing.up_apex_share == 0.7 and p.spec.steps[0].rocker_lead == 0.1
+    for x in p.reach:
+        assert x.margin > 0.0 and x.dorsiflexion < r.dorsiflexion and x.plantarflexion < r.plantarflexion
+        assert x.knee_flexion < r.knee_flexion
+    assert p.reach[0].knee_flexion < r.knee_flexion - math.radians(2.0)
+    no_rise = planner.plan(build_preset("mocap_board", overrides={**BOARD, "steps[0].rocker_lead": "0"}))
+    assert no_rise.reach[0].knee_flexion > p.reach[0].knee_flexion + math.radians(3.0)

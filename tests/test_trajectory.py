@@ -404,3 +404,59 @@ def test_the_land_fraction_is_a_checked_spec_field_written_only_when_given():
     assert late.swing.land_fraction == 0.25 and spec_from_dict(spec_to_dict(late)) == late
     with pytest.raises(SpecError, match=r"swing\.land_fraction"):
         spec_from_dict({**base, "swing": {**base["swing"], "land_fraction": 0.5}})
+
+
+def test_a_swing_onto_a_higher_board_peaks_late_where_its_riser_is_far_and_early_where_it_is_near():
+    """swing.up_apex_share: onto a higher board the apex is at the latest share up to it whose
+    apex is within UP_APEX_TOLERANCE of the least apex over the shares tried. A riser far ahead
+    of the lift-off (Table I's first swing) moves the apex late, so the foot is still low as it
+    passes under the hip; a riser just ahead of it (the board's second swing) needs the foot up
+    early: a mid-swing apex there is 0.2 m higher than an early one. Both clear the terrain."""
+    from planner.spec import MIN_APEX_SHARE, SwingSpec
+    from planner.swing import UP_APEX_TOLERANCE, _apex, plan_swing
+    from planner.terrain import Board, Terrain
+
+    board = Board(0.3, 2.0, -0.5, 0.5, (0.3, 0.0, 0.45), pitch=-math.atan2(0.45, 1.75))
+    terrain = Terrain((board,))
+    settings = SwingSpec(lift_fraction=0.0, up_apex_share=0.7)
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    q_board = terrain.foot_quat(0.55, 0.1)
+    far = (np.array([-0.5, 0.1, 0.0]), np.array([0.55, 0.1, float(board.plane_height(0.55, 0.1))]))
+    near = (np.array([0.0, -0.1, 0.0]), np.array([1.1, -0.1, float(board.plane_height(1.1, -0.1))]))
+    t = np.linspace(0.0, 0.8, 8001)
+    shares = {}
+    for name, (p0, p1) in (("far", far), ("near", near)):
+        ends = (tuple(p0), tuple(p1), tuple(q), tuple(q_board), 0.0, 0.8)
+        least = min(_apex(ends, terrain, settings, a, a) for a in np.linspace(MIN_APEX_SHARE, 0.7, 11))
+        swing = plan_swing(p0, q, p1, q_board, 0.0, 0.8, terrain, settings)
+        assert swing.descent_start == swing.apex_share and swing.apex_height <= least + UP_APEX_TOLERANCE
+        b = swing.evaluate(t)
+        air = (t > 0.0) & (t < 0.8)
+        assert np.all(b["position"][air, 2] >= terrain.height(b["position"][air, 0], b["position"][air, 1]) - 1e-9)
+        np.testing.assert_allclose(b["position"][[0, -1]], [p0, p1], atol=1e-12)
+        shares[name] = (swing.apex_share, swing.apex_height, _apex(ends, terrain, settings, 0.5, 0.5))
+    assert shares["far"][0] > 0.6  # late
+    assert shares["near"][0] < 0.5 and shares["near"][2] > shares["near"][1] + 0.2  # early, and much lower
+    # without the option every swing peaks at mid-swing, as before
+    mid = plan_swing(far[0], q, far[1], q_board, 0.0, 0.8, terrain, SwingSpec(lift_fraction=0.0))
+    assert mid.apex_share == 0.5
+
+
+def test_the_up_apex_share_and_a_steps_rocker_lead_are_checked_spec_fields_written_only_when_given():
+    from planner.spec import SpecError, spec_from_dict, spec_to_dict
+
+    base = spec_to_dict(build_preset("mocap_board", overrides={"reach.rolling": "true", "reach.rockers": "true"}))
+    assert "up_apex_share" not in base["swing"] and all("rocker_lead" not in s for s in base["steps"])
+    steps = [{**base["steps"][0], "rocker_lead": 0.1}, *base["steps"][1:]]
+    given = spec_from_dict({**base, "swing": {**base["swing"], "up_apex_share": 0.7}, "steps": steps})
+    assert given.swing.up_apex_share == 0.7 and given.steps[0].rocker_lead == 0.1
+    assert given.steps[1].rocker_lead is None and spec_from_dict(spec_to_dict(given)) == given
+    with pytest.raises(SpecError, match=r"swing\.up_apex_share"):
+        spec_from_dict({**base, "swing": {**base["swing"], "up_apex_share": 0.9}})
+    too_far = [{**base["steps"][0], "rocker_lead": 0.12}, *base["steps"][1:]]  # the sole's toe is 0.12 m ahead
+    with pytest.raises(SpecError, match=r"steps\[0\]\.rocker_lead"):
+        spec_from_dict({**base, "steps": too_far})
+    flat = spec_to_dict(build_preset("flat"))  # flat feet: no rockers to lead
+    with pytest.raises(SpecError, match=r"steps\[1\]\.rocker_lead.*reach\.rockers"):
+        led = [flat["steps"][0], {**flat["steps"][1], "rocker_lead": 0.05}, *flat["steps"][2:]]
+        spec_from_dict({**flat, "steps": led})
