@@ -93,6 +93,11 @@ MOCAP_EXTRAS = (
     ("swing.up_apex_share", "0.7"),
     ("steps[0].rocker_lead", "0.1"),
 )
+# ... and the plan's clock re-timed from the measured CoM (controllers.clock, gain 5 1/s): by the
+# clock the walk met every target too (CoM rms 16.6 mm), but fell at step 3 with the masses +10 %,
+# with sensor noise 1e-3 and a 2-tick delay, and with the torso's CoM 2 cm forward (on the board's
+# ramp down, the CoM slow at its pivots); re-timed, all three and -10 % meet every target
+MOCAP_RETIME = 5.0
 
 
 @dataclass(frozen=True)
@@ -105,6 +110,7 @@ class Case:
     heel_toe: tuple[tuple[str, str], ...]
     target: str
     random_terrain: bool = False
+    retime: float = 0.0  # the heel-to-toe runs' controller.retime (controllers.clock; 0: the plan's clock)
 
 
 CASES = (
@@ -139,7 +145,7 @@ CASES = (
         "3 cm rises at 0.35 m steps: every target",
         random_terrain=True,
     ),
-    Case("mocap_board", "mocap_board", (), MOCAP_EXTRAS, "Table I's board: every target"),
+    Case("mocap_board", "mocap_board", (), MOCAP_EXTRAS, "Table I's board: every target", retime=MOCAP_RETIME),
     Case(
         "flat_0.7",
         "flat",
@@ -172,7 +178,7 @@ class Run:
     def config(self, root: Path) -> WalkConfig:
         """The walk this run is."""
         controller = (
-            WBCConfig(lateral_replan=LATERAL_REPLAN, dynamic_filter=DYNAMIC_FILTER)
+            WBCConfig(lateral_replan=LATERAL_REPLAN, dynamic_filter=DYNAMIC_FILTER, retime=self.case.retime)
             if self.gait == "heel_toe"
             else WBCConfig()
         )
@@ -187,6 +193,8 @@ class Run:
         args += [f"--set={k}={v}" for k, v in self.overrides().items()]
         if self.gait == "heel_toe":
             args += ["--lateral-replan", f"{LATERAL_REPLAN:g}", "--dynamic-filter", str(DYNAMIC_FILTER)]
+            if self.case.retime > 0:
+                args += ["--retime", f"{self.case.retime:g}"]
         return walk_command([*args, "--out", str(root / self.name), "--no-progress", "--force"])
 
 
@@ -271,7 +279,7 @@ def _sets(pairs: Sequence[tuple[str, str]]) -> str:
 
 def _extras(c: Case) -> str:
     """The case's heel-to-toe extras, as the doc lists them."""
-    parts = [f"`{k}={v}`" for k, v in c.heel_toe]
+    parts = [f"`{k}={v}`" for k, v in c.heel_toe] + ([f"`--retime {c.retime:g}`"] if c.retime > 0 else [])
     return f"; heel-to-toe extras: {', '.join(parts)}" if parts else ""
 
 

@@ -57,6 +57,15 @@ def test_every_heel_to_toe_run_is_its_own_command_line() -> None:
     today = heel_toe.Run(heel_toe.CASE_NAMES["flat_0.7"], "today", 0)
     assert today.config(Path("/tmp/x")).episode.controller == WBCConfig()
     assert "reach.rockers" not in today.overrides()
+    board = heel_toe.Run(heel_toe.CASE_NAMES["mocap_board"], "heel_toe", 0)  # a case with its own clock
+    config = board.config(Path("/tmp/x"))
+    assert config.episode.controller.retime == heel_toe.MOCAP_RETIME > 0
+    command = board.command(Path("/tmp/x"))
+    assert "--retime" in command
+    assert _resolve(config_from_args(build_parser().parse_args(list(command[3:])))).hash == _resolve(config).hash
+    assert heel_toe.Run(heel_toe.CASE_NAMES["mocap_board"], "today", 0).config(Path("/tmp/x")).episode.controller == (
+        WBCConfig()
+    )
 
 
 def test_the_heel_to_toe_command_refuses_bad_input_and_reads_only_finished_runs(tmp_path: Path, capsys) -> None:
