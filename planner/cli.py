@@ -3,7 +3,8 @@
 Errors print a message and exit non-zero, never a traceback (the exit codes of
 :mod:`planner.exitcodes`, shared by every footplace command):
 
-* exit 1: ``check --strict`` found an infeasible phase or a step out of reach;
+* exit 1: ``check --strict`` found an infeasible phase, a step out of reach or a foothold near a
+  height jump;
 * exit 2: bad arguments, an invalid spec (every problem listed) or a plan above the memory limit;
 * exit 3: planning failed (the partial plan, marked ``"complete": false``, is written to --out);
 * exit 4: an output file could not be written.
@@ -91,6 +92,7 @@ def _cmd_preset(args: argparse.Namespace) -> int:
 
 def _cmd_check(args: argparse.Namespace) -> int:
     from planner.feasibility import check_plan, format_report  # noqa: PLC0415
+    from planner.footing import footings, format_footing  # noqa: PLC0415
     from planner.pipeline import plan  # noqa: PLC0415
     from planner.reach import format_reach  # noqa: PLC0415
     from planner.spec import load_spec  # noqa: PLC0415
@@ -100,6 +102,8 @@ def _cmd_check(args: argparse.Namespace) -> int:
     print(format_report(checks))
     if result.spec.reach is not None:
         print(format_reach(result.reach, result.spec.reach))
+    feet = footings(result, args.sole_length, args.sole_width)
+    print(format_footing(feet, args.sole_length, args.sole_width))
     if args.json:
         import dataclasses  # noqa: PLC0415
         import json  # noqa: PLC0415
@@ -119,8 +123,22 @@ def _cmd_check(args: argparse.Namespace) -> int:
             }
             for x in result.reach
         ]
-        write_atomic(Path(args.json), json.dumps({"phases": rows, "reach": reach}, indent=2, allow_nan=False))
-    infeasible = sum(not c.feasible for c in checks) + sum(not x.ok for x in result.reach)
+        footing = [
+            {
+                **{
+                    k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                    for k, v in dataclasses.asdict(f).items()
+                },
+                "foot": f.foot.value,
+                "at": None if f.ok else list(f.at),
+            }
+            for f in feet
+        ]
+        write_atomic(
+            Path(args.json),
+            json.dumps({"phases": rows, "reach": reach, "footing": footing}, indent=2, allow_nan=False),
+        )
+    infeasible = sum(not c.feasible for c in checks) + sum(not x.ok for x in result.reach) + sum(not f.ok for f in feet)
     return exitcodes.FAILED if infeasible and args.strict else exitcodes.OK
 
 
@@ -152,7 +170,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_preset)
     p = sub.add_parser(
         "check",
-        help="least friction coefficient each phase of a plan needs (point-mass model), and each step's reach margin",
+        help="least friction coefficient each phase of a plan needs (point-mass model), each step's reach margin "
+        "and footholds near a height jump",
     )
     p.add_argument("spec", help="step spec file")
     p.add_argument(
@@ -160,7 +179,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--sole-width", type=float, default=REFERENCE_BODY.sole_width, help="m")
     p.add_argument("--json", metavar="FILE", help="also write the table as JSON")
-    p.add_argument("--strict", action="store_true", help="exit 1 if any phase is infeasible or any step out of reach")
+    p.add_argument(
+        "--strict",
+        action="store_true",
+        help="exit 1 if any phase is infeasible, any step out of reach or any foothold near a height jump",
+    )
     p.set_defaults(func=_cmd_check)
     p = sub.add_parser("bench", help="time plan() on the 25-step inclined preset and check exactness")
     p.add_argument("--repeats", type=int, default=21)

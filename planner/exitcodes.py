@@ -7,7 +7,8 @@ code   meaning
 0      done (a walk met no failure; a report was written)
 1      the run ran and failed: the robot fell, the controller failed, the plan was out of the
        legs' reach, the simulation diverged (a result, recorded in the run directory);
-       ``planner check --strict`` found an infeasible phase; the walk failed during ``bench``
+       ``planner check --strict`` found an infeasible phase, a step out of reach or a foothold
+       near a height jump; the walk failed during ``bench``
 2      bad input: arguments, spec, configuration, robot file, or a size above the memory limit
        (``planner.budget.MEMORY_LIMIT``); nothing ran and nothing was written
 3      planning failed: a valid spec the planner cannot plan (the partial plan is written)

@@ -63,6 +63,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.ndimage import gaussian_filter
 
+from planner.footing import nearest_jump
 from sim.errors import RiserTooClose, TerrainError, describe
 
 if TYPE_CHECKING:
@@ -77,8 +78,6 @@ DEFAULT_BASE = 0.2  # [m] depth of the box MuJoCo adds under the lowest point
 FLAT_ELEVATION = 1e-3  # [m] nominal elevation_z of a constant terrain (MuJoCo needs > 0)
 MIN_CELL = 1e-3  # [m] finer grids are refused (and would blow the contact cap for any foot)
 MAX_VERTICES = 20_000_000  # largest grid accepted (160 MB of float64)
-JUMP_TOLERANCE = 1e-3  # [m] a height difference across a board edge above this is a riser
-_EDGE_PROBE = 1e-6  # [m] offset either side of a board edge when looking for a jump
 _SNAP = 1e-9  # [m] vertices this close to a board edge count as on it (grid coordinates are k * cell)
 
 
@@ -453,7 +452,7 @@ def check_footholds(plan: Plan, surface: Heightfield | TerrainSolids, sole_half_
                     "build the terrain with bounds that cover the footholds",
                 )
             )
-        found = _nearest_jump(terrain, px, py, required, ramp or DEFAULT_CELL)
+        found = nearest_jump(terrain, px, py, required, ramp or DEFAULT_CELL)
         if found is not None:
             distance, jump, qx, qy = found
             shape = ", rasterised as a one-cell ramp" if ramp else ""
@@ -482,41 +481,3 @@ def _foothold_name(plan: Plan, k: int) -> str:
     if foothold.step is not None:
         return f"step {foothold.step}"
     return "start stance foothold" if k == 0 else "stop stance foothold"
-
-
-def _nearest_jump(
-    terrain: Terrain, px: float, py: float, radius: float, cell: float
-) -> tuple[float, float, float, float] | None:
-    """(distance, jump, x, y) of the closest height jump within ``radius`` of (px, py), or None."""
-    best: tuple[float, float, float, float] | None = None
-    spacing = max(cell / 4, 1e-3)
-    for b in terrain.boards:
-        corners = ((b.x_min, b.y_min), (b.x_max, b.y_min), (b.x_max, b.y_max), (b.x_min, b.y_max))
-        for (ax, ay), (bx, by) in zip(corners, corners[1:] + corners[:1], strict=True):
-            ex, ey = bx - ax, by - ay
-            length = math.hypot(ex, ey)
-            if length == 0:
-                continue
-            ux, uy = ex / length, ey / length
-            # chord of the circle on the edge's line, clipped to the segment
-            t_c = (px - ax) * ux + (py - ay) * uy
-            d_line = abs((px - ax) * uy - (py - ay) * ux)
-            if d_line > radius:
-                continue
-            half = math.sqrt(radius * radius - d_line * d_line)
-            t0, t1 = max(t_c - half, 0.0), min(t_c + half, length)
-            if t0 > t1:
-                continue
-            t = np.unique(np.concatenate([np.linspace(t0, t1, int((t1 - t0) / spacing) + 2), [min(max(t_c, t0), t1)]]))
-            qx, qy = ax + t * ux, ay + t * uy
-            nx, ny = uy, -ux  # outward normal for the counter-clockwise corner order
-            h_in = terrain.height(qx - _EDGE_PROBE * nx, qy - _EDGE_PROBE * ny)
-            h_out = terrain.height(qx + _EDGE_PROBE * nx, qy + _EDGE_PROBE * ny)
-            jump = np.abs(h_in - h_out)
-            dist = np.hypot(qx - px, qy - py)
-            hit = (jump > JUMP_TOLERANCE) & (dist < radius)
-            if np.any(hit):
-                i = int(np.argmin(np.where(hit, dist, np.inf)))
-                if best is None or dist[i] < best[0]:
-                    best = (float(dist[i]), float(jump[i]), float(qx[i]), float(qy[i]))
-    return best
