@@ -8,7 +8,9 @@ reaches from its centre (``sim.terrain.check_footholds``, with :func:`nearest_ju
 on a heightfield); :func:`footings` applies the same rule to the plan, so ``python -m planner
 check`` names such a foothold before any simulation (and ``--strict`` exits 1 on it). The sole's
 reach is the distance from its centre to a corner, hypot(length / 2, width / 2): a circle, since
-the foot may turn.
+the foot may turn (0.130 m for the check's default, the biped's 0.24 m x 0.10 m sole; the
+simulator measures its own on the MJCF sole, 0.1325 m there, so a foothold 0.130-0.1325 m from a
+jump passes here and not there).
 """
 
 from __future__ import annotations
