@@ -16,6 +16,7 @@ import argparse
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from planner import exitcodes
 from planner.atomic import write_text as write_atomic
@@ -109,31 +110,15 @@ def _cmd_check(args: argparse.Namespace) -> int:
         import json  # noqa: PLC0415
         import math  # noqa: PLC0415
 
-        rows = [
-            {
-                k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                for k, v in dataclasses.asdict(c).items()
-            }
-            for c in checks
-        ]
-        reach = [
-            {
+        def row(obj: Any) -> dict[str, Any]:  # a report row as JSON: enums by value, non-finite as null
+            return {
                 k: (v.value if hasattr(v, "value") else None if isinstance(v, float) and not math.isfinite(v) else v)
-                for k, v in dataclasses.asdict(x).items()
+                for k, v in dataclasses.asdict(obj).items()
             }
-            for x in result.reach
-        ]
-        footing = [
-            {
-                **{
-                    k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                    for k, v in dataclasses.asdict(f).items()
-                },
-                "foot": f.foot.value,
-                "at": None if f.ok else list(f.at),
-            }
-            for f in feet
-        ]
+
+        rows = [row(c) for c in checks]
+        reach = [row(x) for x in result.reach]
+        footing = [{**row(f), "at": None if f.ok else list(f.at)} for f in feet]
         write_atomic(
             Path(args.json),
             json.dumps({"phases": rows, "reach": reach, "footing": footing}, indent=2, allow_nan=False),

@@ -90,8 +90,8 @@ A spec file looks like this (every table but ``[[steps]]`` is optional)::
     touchdown_speed = 0.0          # m/s downward at the planned landing (0: land at rest)
     down_apex_share = 0.5          # share of a swing onto a lower board at which the foot is
                                    # at its apex (later: it descends at the end)
-    up_apex_share = 0.5            # the latest share of a swing onto a higher board at which
-                                   # the foot may be at its apex (later: it rises ahead of the hip)
+    up_apex_share = 0.7            # optional: the latest share of a swing onto a higher board
+                                   # at which the foot may be at its apex (omitted: mid-swing)
     land_fraction = 0.15           # share of the swing spent descending after moving horizontally
                                    # (default: lift_fraction; more keeps the sole above unknown
                                    # bumps until it is over its foothold)
@@ -272,11 +272,13 @@ class SwingSpec:
             its apex (0.5: mid-swing, as every other swing; later keeps the foot high, nearer the
             hip, while the stance heel is still down, and descends faster at the end).
         up_apex_share: the latest share of the swing at which a foot landing higher than it
-            lifted may be at its apex (0.5: mid-swing). Later, the foot rises mostly after it
-            has passed under the hip, where its knee would otherwise fold furthest (Table I's
-            0.385 m step up); the share used is the latest one whose apex is at most
-            :data:`planner.swing.UP_APEX_TOLERANCE` above the mid-swing one (a riser just ahead
-            of the lift-off foothold makes a later apex much higher: that swing stays at 1/2).
+            lifted may be at its apex (``None``: mid-swing, as every other swing). Given, the
+            share used is the latest of :data:`planner.swing.UP_SHARES` from ``MIN_APEX_SHARE``
+            to it whose apex is at most :data:`planner.swing.UP_APEX_TOLERANCE` above the least
+            of theirs: with the riser far ahead the foot rises mostly after it has passed under
+            the hip, where its knee would otherwise fold furthest (Table I's 0.385 m step up);
+            with a riser just ahead of the lift-off foothold it rises early (a later apex would
+            be much higher).
         land_fraction: share of the swing time at its landing end spent moving vertically only
             (``None``: ``lift_fraction``, the paper's symmetric swing). Larger, the sole is higher
             above its foothold where its horizontal motion ends, by at least ``clearance`` times
@@ -759,13 +761,8 @@ def spec_from_dict(raw: Mapping[str, Any], source: str = "") -> GaitSpec:
             continue
         if reach is None or not reach.rockers:
             r.problem(f"steps[{i}].rocker_lead", st.rocker_lead, "no value without reach.rockers = true", "remove it")
-        elif st.rocker_lead >= min(reach.toe, reach.heel):
-            r.problem(
-                f"steps[{i}].rocker_lead",
-                st.rocker_lead,
-                f"less than reach.toe and reach.heel (min {min(reach.toe, reach.heel):g} m)",
-                "the pivot moves inside the sole",
-            )
+        else:
+            _check_lead(r, f"steps[{i}].rocker_lead", st.rocker_lead, reach)
     if steps and start.foot_x is not None and start.foot_x >= steps[0].x:
         r.problem(
             "start.foot_x",
@@ -805,6 +802,17 @@ def spec_from_dict(raw: Mapping[str, Any], source: str = "") -> GaitSpec:
         com_surface=com_surface,
         reach=reach,
     )
+
+
+def _check_lead(r: _Reader, path: str, lead: float, reach: ReachSpec) -> None:
+    """A rocker lead (``reach.rocker_lead`` or a step's) keeps the pivot inside the sole."""
+    if lead >= min(reach.toe, reach.heel):
+        r.problem(
+            path,
+            lead,
+            f"less than reach.toe and reach.heel (min {min(reach.toe, reach.heel):g} m)",
+            "the pivot moves inside the sole",
+        )
 
 
 def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
@@ -879,13 +887,7 @@ def _read_reach(r: _Reader, raw: Mapping[str, Any]) -> ReachSpec | None:
         r.problem("reach.thigh_mass", out.thigh_mass, "shares whose two legs sum below 1", f"they sum to {legs:g}")
     if out.rockers and not out.rolling:
         r.problem("reach.rockers", True, "false when reach.rolling is false", "a rocker is a roll of the foot")
-    if out.rocker_lead >= min(out.toe, out.heel):
-        r.problem(
-            "reach.rocker_lead",
-            out.rocker_lead,
-            f"less than reach.toe and reach.heel (min {min(out.toe, out.heel):g} m)",
-            "the pivot moves inside the sole",
-        )
+    _check_lead(r, "reach.rocker_lead", out.rocker_lead, out)
     if out.rockers and out.rocker_min > min(out.toe_off_max, out.strike_max):
         r.problem(
             "reach.rocker_min_deg",

@@ -308,11 +308,9 @@ def plan_swing(
         least = min(apexes)
         pairs = reversed(list(zip(shares, apexes, strict=True)))
         share, apex = next((a, h) for a, h in pairs if h <= least + UP_APEX_TOLERANCE)  # the latest low enough
-        return Swing(
-            *ends, apex, settings.lift_fraction, settings.touchdown_speed, share, land_fraction=settings.land_fraction
-        )
-    share = down if p1[2] < p0[2] else 0.5  # an earlier apex onto a lower board needs no hold
-    apex = _apex(ends, terrain, settings, share, share)
+    else:
+        share = down if p1[2] < p0[2] else 0.5  # an earlier apex onto a lower board needs no hold
+        apex = _apex(ends, terrain, settings, share, share)
     return Swing(
         *ends, apex, settings.lift_fraction, settings.touchdown_speed, share, land_fraction=settings.land_fraction
     )
